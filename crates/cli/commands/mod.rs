@@ -1,0 +1,8 @@
+//! One module per subcommand.
+
+pub mod compare;
+pub mod drive;
+pub mod inspect;
+pub mod modes;
+pub mod preset;
+pub mod road;

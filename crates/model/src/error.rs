@@ -1,0 +1,51 @@
+//! The model crate's error type: every message names the field, the value and its unit.
+
+use thiserror::Error;
+
+/// Errors from building or analysing a vehicle model.
+#[derive(Debug, Error)]
+#[non_exhaustive]
+pub enum ModelError {
+    /// A numeric parameter is out of its physical range (or not finite).
+    #[error("{field} must be {requirement}, got {value} {unit}")]
+    InvalidParameter {
+        /// Field name as written in the JSON file (e.g. `sprung_mass_kg`).
+        field: String,
+        /// The offending value.
+        value: f64,
+        /// The unit of the value (e.g. `kg`).
+        unit: &'static str,
+        /// What the value must satisfy (e.g. `> 0 kg`).
+        requirement: &'static str,
+    },
+    /// A JSON document could not be parsed into the expected structure.
+    #[error("{what}: {message}")]
+    Parse {
+        /// What was being parsed (a file name or "vehicle JSON").
+        what: String,
+        /// serde_json's message (names the missing or unknown field, line and column).
+        message: String,
+    },
+    /// A tire name was not found among the known tires.
+    #[error("unknown tire `{name}` (known tires: {known})")]
+    UnknownTire {
+        /// The requested name.
+        name: String,
+        /// Comma-separated list of known names.
+        known: String,
+    },
+    /// A scenario number is not among the defined scenarios.
+    #[error("scenario must be 1..={max}, got {number}")]
+    UnknownScenario {
+        /// The requested 1-based number.
+        number: i64,
+        /// The largest valid number.
+        max: usize,
+    },
+    /// A linear-algebra step failed (singular or not positive definite matrix).
+    #[error("numerical failure: {0}")]
+    Numerical(String),
+}
+
+/// Result alias for the model crate.
+pub type ModelResult<T> = Result<T, ModelError>;

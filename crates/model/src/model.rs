@@ -1,0 +1,396 @@
+//! Assembly of the 7-DOF equations of motion `M q̈ + C q̇ + K q = K_r y + C_r ẏ` from corner
+//! geometry vectors, the state-space form, static equilibrium under gravity and the static tire
+//! loads.
+//!
+//! Coordinates q = [heave, roll, pitch, FL, FR, RL, RR] (ISO 8855, measured from static
+//! equilibrium). For corner i at (x_i, y_i) from the CG the geometry vector is
+//! `G_i = e_heave + y_i e_roll − x_i e_pitch − e_i`, so `G_iᵀ q` is the body-corner displacement
+//! minus the wheel displacement (suspension compression is its negative). Then
+//!
+//! ```text
+//! K = Σ k_i G_i G_iᵀ + Σ k_ti e_i e_iᵀ + Σ_axles k_R g g ᵀ,   g = e_roll − (e_L − e_R)/w
+//! C = Σ c_i G_i G_iᵀ + Σ c_ti e_i e_iᵀ
+//! ```
+//!
+//! See docs/model.md for the derivation and every entry written out.
+
+use crate::error::{ModelError, ModelResult};
+use crate::params::VehicleParams;
+use crate::wheel::{Axle, Corners, Dof, Side, Wheel};
+use nalgebra::{SMatrix, SVector};
+use serde::{Deserialize, Serialize};
+
+/// 7×7 matrix over the model coordinates.
+pub type Mat7 = SMatrix<f64, 7, 7>;
+/// Vector over the model coordinates.
+pub type Vec7 = SVector<f64, 7>;
+/// 7×4 road-input matrix (coordinates × wheels).
+pub type Mat7x4 = SMatrix<f64, 7, 4>;
+/// 14×14 state matrix.
+pub type Mat14 = SMatrix<f64, 14, 14>;
+/// 14×8 state input matrix (inputs `[y; ẏ]`).
+pub type Mat14x8 = SMatrix<f64, 14, 8>;
+
+/// Standard gravity g_n, m/s² (ISO 80000-3).
+pub const STANDARD_GRAVITY_M_PER_S2: f64 = 9.80665;
+
+/// Options that change how a [`VehicleParams`] is turned into matrices.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ModelOptions {
+    /// Include the tire damping c_t in C and C_r (default true). The seed paper leaves it out.
+    pub tire_damping: bool,
+}
+
+impl Default for ModelOptions {
+    fn default() -> Self {
+        ModelOptions { tire_damping: true }
+    }
+}
+
+/// Everything the assembly needs to know about one corner.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CornerSpec {
+    /// Longitudinal position from the CG x_i, m (front positive).
+    pub x_m: f64,
+    /// Lateral position from the CG y_i, m (left positive).
+    pub y_m: f64,
+    /// Unsprung mass of this wheel, kg.
+    pub unsprung_mass_kg: f64,
+    /// Suspension spring rate at the wheel, N/m.
+    pub spring_n_per_m: f64,
+    /// Suspension damper rate at the wheel, N·s/m.
+    pub damper_n_s_per_m: f64,
+    /// Tire vertical stiffness, N/m.
+    pub tire_stiffness_n_per_m: f64,
+    /// Tire vertical damping, N·s/m (0 when tire damping is switched off).
+    pub tire_damping_n_s_per_m: f64,
+}
+
+/// Body (sprung mass) properties and anti-roll bars; with four [`CornerSpec`]s this defines a
+/// model of any corner layout (also asymmetric ones, used to check against published sets).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BodySpec {
+    /// Sprung mass, kg.
+    pub sprung_mass_kg: f64,
+    /// Roll inertia about the CG, kg·m².
+    pub roll_inertia_kg_m2: f64,
+    /// Pitch inertia about the CG, kg·m².
+    pub pitch_inertia_kg_m2: f64,
+    /// Front anti-roll bar torsional rate, N·m/rad.
+    pub front_anti_roll_bar_n_m_per_rad: f64,
+    /// Rear anti-roll bar torsional rate, N·m/rad.
+    pub rear_anti_roll_bar_n_m_per_rad: f64,
+}
+
+/// The assembled linear 7-DOF model.
+#[derive(Clone, Debug)]
+pub struct Model {
+    /// Body properties.
+    pub body: BodySpec,
+    /// Corner data (positions, masses, rates).
+    pub corners: Corners<CornerSpec>,
+    /// Mass matrix M (diagonal), kg and kg·m².
+    pub mass: Mat7,
+    /// Full stiffness matrix K (suspension + tires + bars).
+    pub stiffness: Mat7,
+    /// Full damping matrix C (suspension + tire damping if enabled).
+    pub damping: Mat7,
+    /// Suspension and anti-roll-bar stiffness only (no tire springs), for unilateral contact.
+    pub suspension_stiffness: Mat7,
+    /// Suspension damping only (no tire damping), for unilateral contact.
+    pub suspension_damping: Mat7,
+    /// Road stiffness input matrix K_r: generalised force per metre of road height under each wheel.
+    pub road_stiffness: Mat7x4,
+    /// Road damping input matrix C_r: generalised force per m/s of road height rate.
+    pub road_damping: Mat7x4,
+    /// Static deflection under gravity from the unloaded springs q_g (K q_g = −g m), m and rad.
+    pub static_deflection: Vec7,
+    /// Static tire loads F_st,i = −k_ti q_g,i, N (positive = compression).
+    pub static_tire_load_n: Corners<f64>,
+}
+
+fn unit(d: Dof) -> Vec7 {
+    let mut v = Vec7::zeros();
+    v[d.index()] = 1.0;
+    v
+}
+
+impl Model {
+    /// Builds the model of a (left/right symmetric) vehicle.
+    ///
+    /// # Errors
+    /// [`ModelError::InvalidParameter`] if a parameter is out of range,
+    /// [`ModelError::Numerical`] if K is singular.
+    pub fn new(params: &VehicleParams, options: ModelOptions) -> ModelResult<Self> {
+        params.validate()?;
+        let corners = Corners::from_fn(|w| {
+            let axle = w.axle();
+            let tire = params.tires.tire(axle);
+            let half_track = params.track_m(axle) / 2.0;
+            CornerSpec {
+                x_m: match axle {
+                    Axle::Front => params.cg_to_front_axle_m,
+                    Axle::Rear => -params.cg_to_rear_axle_m,
+                },
+                y_m: match w.side() {
+                    Side::Left => half_track,
+                    Side::Right => -half_track,
+                },
+                unsprung_mass_kg: params.unsprung_mass_kg(axle),
+                spring_n_per_m: params.spring_n_per_m(axle),
+                damper_n_s_per_m: params.damper_n_s_per_m(axle),
+                tire_stiffness_n_per_m: tire.vertical_stiffness_n_per_m,
+                tire_damping_n_s_per_m: if options.tire_damping {
+                    tire.damping_n_s_per_m
+                } else {
+                    0.0
+                },
+            }
+        });
+        let body = BodySpec {
+            sprung_mass_kg: params.sprung_mass_kg,
+            roll_inertia_kg_m2: params.roll_inertia_kg_m2,
+            pitch_inertia_kg_m2: params.pitch_inertia_kg_m2,
+            front_anti_roll_bar_n_m_per_rad: params.front_anti_roll_bar_n_m_per_rad,
+            rear_anti_roll_bar_n_m_per_rad: params.rear_anti_roll_bar_n_m_per_rad,
+        };
+        Self::from_corners(body, corners)
+    }
+
+    /// Builds the model from explicit corner data (general positions, not necessarily symmetric).
+    ///
+    /// # Errors
+    /// [`ModelError::Numerical`] if the stiffness matrix is not positive definite, or
+    /// [`ModelError::InvalidParameter`] if a track width (y_left − y_right) is not positive.
+    pub fn from_corners(body: BodySpec, corners: Corners<CornerSpec>) -> ModelResult<Self> {
+        let mut mass = Mat7::zeros();
+        mass[(Dof::Heave.index(), Dof::Heave.index())] = body.sprung_mass_kg;
+        mass[(Dof::Roll.index(), Dof::Roll.index())] = body.roll_inertia_kg_m2;
+        mass[(Dof::Pitch.index(), Dof::Pitch.index())] = body.pitch_inertia_kg_m2;
+        let mut ks = Mat7::zeros();
+        let mut cs = Mat7::zeros();
+        let mut kt = Mat7::zeros();
+        let mut ct = Mat7::zeros();
+        let mut kr = Mat7x4::zeros();
+        let mut cr = Mat7x4::zeros();
+        for (w, c) in corners.iter() {
+            let e = unit(w.dof());
+            mass[(w.dof().index(), w.dof().index())] = c.unsprung_mass_kg;
+            let g = unit(Dof::Heave) + unit(Dof::Roll) * c.y_m - unit(Dof::Pitch) * c.x_m - e;
+            ks += g * g.transpose() * c.spring_n_per_m;
+            cs += g * g.transpose() * c.damper_n_s_per_m;
+            kt += e * e.transpose() * c.tire_stiffness_n_per_m;
+            ct += e * e.transpose() * c.tire_damping_n_s_per_m;
+            kr[(w.dof().index(), w.index())] = c.tire_stiffness_n_per_m;
+            cr[(w.dof().index(), w.index())] = c.tire_damping_n_s_per_m;
+        }
+        for axle in Axle::ALL {
+            let k_bar = match axle {
+                Axle::Front => body.front_anti_roll_bar_n_m_per_rad,
+                Axle::Rear => body.rear_anti_roll_bar_n_m_per_rad,
+            };
+            let (l, r) = axle.wheels();
+            let track_m = corners[l].y_m - corners[r].y_m;
+            if track_m <= 0.0 || !track_m.is_finite() {
+                return Err(ModelError::InvalidParameter {
+                    field: format!("{axle:?} track (y_left - y_right)").to_lowercase(),
+                    value: track_m,
+                    unit: "m",
+                    requirement: "> 0",
+                });
+            }
+            if k_bar != 0.0 {
+                let g = unit(Dof::Roll) - (unit(l.dof()) - unit(r.dof())) / track_m;
+                ks += g * g.transpose() * k_bar;
+            }
+        }
+        let stiffness = ks + kt;
+        let damping = cs + ct;
+        // Gravity acts on the translational DOFs only (not on roll and pitch).
+        let mut gravity_load = -mass.diagonal() * STANDARD_GRAVITY_M_PER_S2;
+        gravity_load[Dof::Roll.index()] = 0.0;
+        gravity_load[Dof::Pitch.index()] = 0.0;
+        let chol = stiffness.cholesky().ok_or_else(|| {
+            ModelError::Numerical("stiffness matrix K is not positive definite".into())
+        })?;
+        let static_deflection = chol.solve(&gravity_load);
+        let static_tire_load_n =
+            corners.map(|w, c| -c.tire_stiffness_n_per_m * static_deflection[w.dof().index()]);
+        Ok(Model {
+            body,
+            corners,
+            mass,
+            stiffness,
+            damping,
+            suspension_stiffness: ks,
+            suspension_damping: cs,
+            road_stiffness: kr,
+            road_damping: cr,
+            static_deflection,
+            static_tire_load_n,
+        })
+    }
+
+    /// Wheelbase from the corner positions (x_FL − x_RL), m.
+    pub fn wheelbase_m(&self) -> f64 {
+        self.corners[Wheel::FL].x_m - self.corners[Wheel::RL].x_m
+    }
+
+    /// Track width of an axle from the corner positions (y_left − y_right), m.
+    pub fn track_m(&self, axle: Axle) -> f64 {
+        let (l, r) = axle.wheels();
+        self.corners[l].y_m - self.corners[r].y_m
+    }
+
+    /// Total weight carried by the tires, N (= g · total mass).
+    pub fn total_weight_n(&self) -> f64 {
+        (self.body.sprung_mass_kg
+            + self
+                .corners
+                .0
+                .iter()
+                .map(|c| c.unsprung_mass_kg)
+                .sum::<f64>())
+            * STANDARD_GRAVITY_M_PER_S2
+    }
+
+    /// Geometry vector G_i of a corner (body-corner minus wheel displacement per unit q).
+    pub fn geometry_vector(&self, wheel: Wheel) -> Vec7 {
+        let c = &self.corners[wheel];
+        unit(Dof::Heave) + unit(Dof::Roll) * c.y_m - unit(Dof::Pitch) * c.x_m - unit(wheel.dof())
+    }
+
+    /// First-order state-space form x = [q; q̇], u = [y; ẏ]:
+    /// `A = [[0, I], [−M⁻¹K, −M⁻¹C]]`, `B = [[0, 0], [M⁻¹K_r, M⁻¹C_r]]`.
+    pub fn state_space(&self) -> (Mat14, Mat14x8) {
+        let minv = Mat7::from_diagonal(&self.mass.diagonal().map(|m| 1.0 / m));
+        let mut a = Mat14::zeros();
+        a.fixed_view_mut::<7, 7>(0, 7).copy_from(&Mat7::identity());
+        a.fixed_view_mut::<7, 7>(7, 0)
+            .copy_from(&(-minv * self.stiffness));
+        a.fixed_view_mut::<7, 7>(7, 7)
+            .copy_from(&(-minv * self.damping));
+        let mut b = Mat14x8::zeros();
+        b.fixed_view_mut::<7, 4>(7, 0)
+            .copy_from(&(minv * self.road_stiffness));
+        b.fixed_view_mut::<7, 4>(7, 4)
+            .copy_from(&(minv * self.road_damping));
+        (a, b)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::presets::paper_vehicle;
+    use approx::assert_relative_eq;
+
+    fn paper() -> Model {
+        Model::new(&paper_vehicle(), ModelOptions::default()).unwrap()
+    }
+
+    #[test]
+    fn matrices_symmetric_and_definite() {
+        let m = paper();
+        for mat in [m.mass, m.stiffness, m.damping] {
+            assert_relative_eq!(mat, mat.transpose(), epsilon = 1e-9);
+        }
+        assert!(m.mass.cholesky().is_some());
+        assert!(m.stiffness.cholesky().is_some());
+        let ev = m.damping.symmetric_eigenvalues();
+        let scale = m.damping.norm();
+        assert!(ev.iter().all(|&e| e > -1e-12 * scale), "C not PSD: {ev}");
+        // K q = 0 only for q = 0: smallest eigenvalue clearly positive.
+        let kev = m.stiffness.symmetric_eigenvalues();
+        assert!(kev.min() > 1e-6 * kev.max());
+    }
+
+    #[test]
+    fn entries_match_closed_form_table() {
+        // docs/model.md §3 entries, symmetric per-axle half tracks, with bars.
+        let mut p = paper_vehicle();
+        p.front_anti_roll_bar_n_m_per_rad = 12_000.0;
+        p.rear_anti_roll_bar_n_m_per_rad = 5_000.0;
+        let m = Model::new(&p, ModelOptions::default()).unwrap();
+        let (kf, kr) = (p.front_spring_n_per_m, p.rear_spring_n_per_m);
+        let (a1, a2) = (p.cg_to_front_axle_m, p.cg_to_rear_axle_m);
+        let (bf, br) = (p.front_track_m / 2.0, p.rear_track_m / 2.0);
+        let (wf, wr) = (p.front_track_m, p.rear_track_m);
+        let (krf, krr) = (12_000.0, 5_000.0);
+        let ktf = p.tires.front.vertical_stiffness_n_per_m;
+        let k = |a: Dof, b: Dof| m.stiffness[(a.index(), b.index())];
+        use Dof::*;
+        assert_relative_eq!(k(Heave, Heave), 2.0 * kf + 2.0 * kr);
+        assert_relative_eq!(
+            k(Heave, Pitch),
+            2.0 * a2 * kr - 2.0 * a1 * kf,
+            epsilon = 1e-9
+        );
+        assert_relative_eq!(k(Heave, Roll), 0.0, epsilon = 1e-9);
+        assert_relative_eq!(k(Roll, Pitch), 0.0, epsilon = 1e-9);
+        assert_relative_eq!(k(Heave, WheelFL), -kf);
+        assert_relative_eq!(k(Heave, WheelRR), -kr);
+        assert_relative_eq!(
+            k(Roll, Roll),
+            2.0 * bf * bf * kf + 2.0 * br * br * kr + krf + krr,
+            epsilon = 1e-9
+        );
+        assert_relative_eq!(k(Roll, WheelFL), -bf * kf - krf / wf, epsilon = 1e-9);
+        assert_relative_eq!(k(Roll, WheelFR), bf * kf + krf / wf, epsilon = 1e-9);
+        assert_relative_eq!(k(Roll, WheelRL), -br * kr - krr / wr, epsilon = 1e-9);
+        assert_relative_eq!(
+            k(Pitch, Pitch),
+            2.0 * a1 * a1 * kf + 2.0 * a2 * a2 * kr,
+            epsilon = 1e-9
+        );
+        assert_relative_eq!(k(Pitch, WheelFL), a1 * kf, epsilon = 1e-9);
+        assert_relative_eq!(k(Pitch, WheelRL), -a2 * kr, epsilon = 1e-9);
+        assert_relative_eq!(
+            k(WheelFL, WheelFL),
+            kf + ktf + krf / (wf * wf),
+            epsilon = 1e-9
+        );
+        assert_relative_eq!(k(WheelFL, WheelFR), -krf / (wf * wf), epsilon = 1e-9);
+        assert_relative_eq!(k(WheelRL, WheelRR), -krr / (wr * wr), epsilon = 1e-9);
+        assert_relative_eq!(k(WheelFL, WheelRL), 0.0);
+        let c = |a: Dof, b: Dof| m.damping[(a.index(), b.index())];
+        let (cf, ctf) = (p.front_damper_n_s_per_m, p.tires.front.damping_n_s_per_m);
+        assert_relative_eq!(c(WheelFL, WheelFL), cf + ctf);
+        assert_relative_eq!(c(WheelFL, WheelFR), 0.0);
+        assert_relative_eq!(m.road_stiffness[(WheelFL.index(), 0)], ktf);
+        assert_relative_eq!(m.road_damping[(WheelFL.index(), 0)], ctf);
+    }
+
+    #[test]
+    fn static_loads_match_lever_split_and_sum_to_weight() {
+        let p = paper_vehicle();
+        let m = paper();
+        let g = STANDARD_GRAVITY_M_PER_S2;
+        let l = p.wheelbase_m();
+        let front =
+            p.sprung_mass_kg * g * p.cg_to_rear_axle_m / (2.0 * l) + p.front_unsprung_mass_kg * g;
+        let rear =
+            p.sprung_mass_kg * g * p.cg_to_front_axle_m / (2.0 * l) + p.rear_unsprung_mass_kg * g;
+        assert_relative_eq!(m.static_tire_load_n[Wheel::FL], front, max_relative = 1e-10);
+        assert_relative_eq!(m.static_tire_load_n[Wheel::FR], front, max_relative = 1e-10);
+        assert_relative_eq!(m.static_tire_load_n[Wheel::RL], rear, max_relative = 1e-10);
+        let sum: f64 = m.static_tire_load_n.0.iter().sum();
+        assert_relative_eq!(sum, m.total_weight_n(), max_relative = 1e-12);
+    }
+
+    #[test]
+    fn tire_damping_switch_only_changes_damping() {
+        let p = paper_vehicle();
+        let with = Model::new(&p, ModelOptions { tire_damping: true }).unwrap();
+        let without = Model::new(
+            &p,
+            ModelOptions {
+                tire_damping: false,
+            },
+        )
+        .unwrap();
+        assert_eq!(with.stiffness, without.stiffness);
+        assert_eq!(without.road_damping, Mat7x4::zeros());
+        assert!(with.damping != without.damping);
+    }
+}

@@ -1,0 +1,286 @@
+//! Vehicle and tire parameters as plain serde structs (SI units, unit in every name), their
+//! validation, and JSON loading with `deny_unknown_fields`.
+
+use crate::error::{ModelError, ModelResult};
+use crate::wheel::Axle;
+use serde::{Deserialize, Serialize};
+
+/// Tire construction.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Construction {
+    /// Conventional radial tire.
+    Conventional,
+    /// Self-supporting run-flat tire (reinforced sidewalls).
+    RunFlat,
+}
+
+/// One tire: identity, operating point and its vertical properties.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Tire {
+    /// Unique name used on the command line (e.g. `conventional-215-45r16-0.20mpa`).
+    pub name: String,
+    /// Size designation (e.g. `215/45 R16`).
+    pub size: String,
+    /// Construction (conventional or run-flat).
+    pub construction: Construction,
+    /// Inflation pressure, Pa (gauge).
+    pub pressure_pa: f64,
+    /// Vertical stiffness k_t, N/m (> 0).
+    pub vertical_stiffness_n_per_m: f64,
+    /// Vertical damping c_t, N·s/m (≥ 0), per tire.
+    pub damping_n_s_per_m: f64,
+}
+
+impl Tire {
+    /// Checks that stiffness is positive and damping non-negative (all finite).
+    ///
+    /// # Errors
+    /// [`ModelError::InvalidParameter`] naming `<prefix>.<field>`.
+    pub fn validate(&self, prefix: &str) -> ModelResult<()> {
+        positive(
+            &format!("{prefix}.vertical_stiffness_n_per_m"),
+            self.vertical_stiffness_n_per_m,
+            "N/m",
+        )?;
+        non_negative(
+            &format!("{prefix}.damping_n_s_per_m"),
+            self.damping_n_s_per_m,
+            "N·s/m",
+        )?;
+        non_negative(&format!("{prefix}.pressure_pa"), self.pressure_pa, "Pa")?;
+        Ok(())
+    }
+}
+
+/// A tire set: the tire fitted to the front axle and the one fitted to the rear axle.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TireSet {
+    /// Tire on both front wheels.
+    pub front: Tire,
+    /// Tire on both rear wheels.
+    pub rear: Tire,
+}
+
+impl TireSet {
+    /// The tire of an axle.
+    pub fn tire(&self, axle: Axle) -> &Tire {
+        match axle {
+            Axle::Front => &self.front,
+            Axle::Rear => &self.rear,
+        }
+    }
+}
+
+fn default_zero() -> f64 {
+    0.0
+}
+
+/// Chassis parameters of the 7-DOF full car (left/right symmetric, CG on the centreline).
+///
+/// Per-corner quantities (springs, dampers, unsprung masses) are per wheel; the anti-roll bars
+/// are torsional rates per axle. Tires are given as a [`TireSet`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VehicleParams {
+    /// Human-readable name of the vehicle.
+    pub name: String,
+    /// Sprung (body) mass m, kg.
+    pub sprung_mass_kg: f64,
+    /// Body roll inertia I_x about the CG, kg·m².
+    pub roll_inertia_kg_m2: f64,
+    /// Body pitch inertia I_y about the CG, kg·m².
+    pub pitch_inertia_kg_m2: f64,
+    /// Unsprung mass per front wheel m_f, kg.
+    pub front_unsprung_mass_kg: f64,
+    /// Unsprung mass per rear wheel m_r, kg.
+    pub rear_unsprung_mass_kg: f64,
+    /// Horizontal distance CG → front axle a1, m.
+    pub cg_to_front_axle_m: f64,
+    /// Horizontal distance CG → rear axle a2, m.
+    pub cg_to_rear_axle_m: f64,
+    /// Full front track width w_f (wheel centre to wheel centre), m.
+    pub front_track_m: f64,
+    /// Full rear track width w_r, m.
+    pub rear_track_m: f64,
+    /// Front suspension spring rate per wheel k_f (at the wheel), N/m.
+    pub front_spring_n_per_m: f64,
+    /// Rear suspension spring rate per wheel k_r, N/m.
+    pub rear_spring_n_per_m: f64,
+    /// Front damper rate per wheel c_f, N·s/m.
+    pub front_damper_n_s_per_m: f64,
+    /// Rear damper rate per wheel c_r, N·s/m.
+    pub rear_damper_n_s_per_m: f64,
+    /// Front anti-roll bar torsional rate k_Rf, N·m/rad (default 0 = no bar).
+    #[serde(default = "default_zero")]
+    pub front_anti_roll_bar_n_m_per_rad: f64,
+    /// Rear anti-roll bar torsional rate k_Rr, N·m/rad (default 0 = no bar).
+    #[serde(default = "default_zero")]
+    pub rear_anti_roll_bar_n_m_per_rad: f64,
+    /// The tires fitted (front and rear).
+    pub tires: TireSet,
+}
+
+pub(crate) fn check_finite(field: &str, value: f64, unit: &'static str) -> ModelResult<()> {
+    if value.is_finite() {
+        Ok(())
+    } else {
+        Err(ModelError::InvalidParameter {
+            field: field.to_string(),
+            value,
+            unit,
+            requirement: "a finite number",
+        })
+    }
+}
+
+pub(crate) fn positive(field: &str, value: f64, unit: &'static str) -> ModelResult<()> {
+    check_finite(field, value, unit)?;
+    if value > 0.0 {
+        Ok(())
+    } else {
+        Err(ModelError::InvalidParameter {
+            field: field.to_string(),
+            value,
+            unit,
+            requirement: "> 0",
+        })
+    }
+}
+
+pub(crate) fn non_negative(field: &str, value: f64, unit: &'static str) -> ModelResult<()> {
+    check_finite(field, value, unit)?;
+    if value >= 0.0 {
+        Ok(())
+    } else {
+        Err(ModelError::InvalidParameter {
+            field: field.to_string(),
+            value,
+            unit,
+            requirement: ">= 0",
+        })
+    }
+}
+
+impl VehicleParams {
+    /// Wheelbase L = a1 + a2, m.
+    pub fn wheelbase_m(&self) -> f64 {
+        self.cg_to_front_axle_m + self.cg_to_rear_axle_m
+    }
+
+    /// Track width of an axle, m.
+    pub fn track_m(&self, axle: Axle) -> f64 {
+        match axle {
+            Axle::Front => self.front_track_m,
+            Axle::Rear => self.rear_track_m,
+        }
+    }
+
+    /// Unsprung mass per wheel of an axle, kg.
+    pub fn unsprung_mass_kg(&self, axle: Axle) -> f64 {
+        match axle {
+            Axle::Front => self.front_unsprung_mass_kg,
+            Axle::Rear => self.rear_unsprung_mass_kg,
+        }
+    }
+
+    /// Suspension spring rate per wheel of an axle, N/m.
+    pub fn spring_n_per_m(&self, axle: Axle) -> f64 {
+        match axle {
+            Axle::Front => self.front_spring_n_per_m,
+            Axle::Rear => self.rear_spring_n_per_m,
+        }
+    }
+
+    /// Damper rate per wheel of an axle, N·s/m.
+    pub fn damper_n_s_per_m(&self, axle: Axle) -> f64 {
+        match axle {
+            Axle::Front => self.front_damper_n_s_per_m,
+            Axle::Rear => self.rear_damper_n_s_per_m,
+        }
+    }
+
+    /// Anti-roll bar torsional rate of an axle, N·m/rad.
+    pub fn anti_roll_bar_n_m_per_rad(&self, axle: Axle) -> f64 {
+        match axle {
+            Axle::Front => self.front_anti_roll_bar_n_m_per_rad,
+            Axle::Rear => self.rear_anti_roll_bar_n_m_per_rad,
+        }
+    }
+
+    /// Checks every parameter against its physical range.
+    ///
+    /// # Errors
+    /// [`ModelError::InvalidParameter`] for the first field out of range, naming the field, the
+    /// value and the unit.
+    pub fn validate(&self) -> ModelResult<()> {
+        positive("sprung_mass_kg", self.sprung_mass_kg, "kg")?;
+        positive("roll_inertia_kg_m2", self.roll_inertia_kg_m2, "kg·m²")?;
+        positive("pitch_inertia_kg_m2", self.pitch_inertia_kg_m2, "kg·m²")?;
+        positive("front_unsprung_mass_kg", self.front_unsprung_mass_kg, "kg")?;
+        positive("rear_unsprung_mass_kg", self.rear_unsprung_mass_kg, "kg")?;
+        positive("cg_to_front_axle_m", self.cg_to_front_axle_m, "m")?;
+        positive("cg_to_rear_axle_m", self.cg_to_rear_axle_m, "m")?;
+        positive("front_track_m", self.front_track_m, "m")?;
+        positive("rear_track_m", self.rear_track_m, "m")?;
+        positive("front_spring_n_per_m", self.front_spring_n_per_m, "N/m")?;
+        positive("rear_spring_n_per_m", self.rear_spring_n_per_m, "N/m")?;
+        non_negative(
+            "front_damper_n_s_per_m",
+            self.front_damper_n_s_per_m,
+            "N·s/m",
+        )?;
+        non_negative("rear_damper_n_s_per_m", self.rear_damper_n_s_per_m, "N·s/m")?;
+        non_negative(
+            "front_anti_roll_bar_n_m_per_rad",
+            self.front_anti_roll_bar_n_m_per_rad,
+            "N·m/rad",
+        )?;
+        non_negative(
+            "rear_anti_roll_bar_n_m_per_rad",
+            self.rear_anti_roll_bar_n_m_per_rad,
+            "N·m/rad",
+        )?;
+        self.tires.front.validate("tires.front")?;
+        self.tires.rear.validate("tires.rear")?;
+        Ok(())
+    }
+
+    /// Parses a vehicle from JSON (unknown fields rejected) and validates it.
+    ///
+    /// # Errors
+    /// [`ModelError::Parse`] with serde's message, or [`ModelError::InvalidParameter`].
+    pub fn from_json(text: &str, what: &str) -> ModelResult<Self> {
+        let v: Self = serde_json::from_str(text).map_err(|e| ModelError::Parse {
+            what: what.to_string(),
+            message: e.to_string(),
+        })?;
+        v.validate()?;
+        Ok(v)
+    }
+
+    /// The same vehicle with another tire set.
+    pub fn with_tires(&self, tires: TireSet) -> Self {
+        VehicleParams {
+            tires,
+            ..self.clone()
+        }
+    }
+}
+
+/// Parses a list of tires from JSON and validates each.
+///
+/// # Errors
+/// [`ModelError::Parse`] or [`ModelError::InvalidParameter`] (naming `tires[i].field`).
+pub fn tires_from_json(text: &str, what: &str) -> ModelResult<Vec<Tire>> {
+    let tires: Vec<Tire> = serde_json::from_str(text).map_err(|e| ModelError::Parse {
+        what: what.to_string(),
+        message: e.to_string(),
+    })?;
+    for (i, t) in tires.iter().enumerate() {
+        t.validate(&format!("tires[{i}]"))?;
+    }
+    Ok(tires)
+}

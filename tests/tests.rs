@@ -1,0 +1,9 @@
+//! ridesim's one integration-test binary. Each module groups one area; CLI tests run the real
+//! binary through `CARGO_BIN_EXE_ridesim`.
+
+// Helpers: run the binary, temporary folders.
+mod util;
+// Validation of the 7-DOF model against closed forms and published numbers (`val_*`).
+mod model_validation;
+// `ridesim modes` end to end.
+mod cli_modes;
