@@ -1,0 +1,1 @@
+//! ridesim-record (in progress).

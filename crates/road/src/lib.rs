@@ -1,0 +1,1 @@
+//! ridesim-road (in progress).

@@ -1,0 +1,112 @@
+//! What the time loop streams to observers at every step: body and wheel states, tire loads and
+//! road inputs. Observers (statistics, the MCAP recorder) see each sample once; nothing is stored.
+
+use ridesim_model::Corners;
+use serde::Serialize;
+
+/// Body state at one step (from static equilibrium; ISO 8855 signs).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct BodyState {
+    /// Heave at the CG, m (up).
+    pub heave_m: f64,
+    /// Roll, rad (left side up).
+    pub roll_rad: f64,
+    /// Pitch, rad (nose down).
+    pub pitch_rad: f64,
+    /// Heave velocity, m/s.
+    pub heave_rate_m_per_s: f64,
+    /// Roll rate, rad/s.
+    pub roll_rate_rad_per_s: f64,
+    /// Pitch rate, rad/s.
+    pub pitch_rate_rad_per_s: f64,
+    /// Heave acceleration, m/s².
+    pub heave_acc_m_per_s2: f64,
+    /// Roll acceleration, rad/s².
+    pub roll_acc_rad_per_s2: f64,
+    /// Pitch acceleration, rad/s².
+    pub pitch_acc_rad_per_s2: f64,
+}
+
+/// One wheel's state at one step.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct WheelState {
+    /// Wheel (unsprung mass) vertical displacement from static equilibrium, m (up).
+    pub hop_m: f64,
+    /// Wheel vertical velocity, m/s.
+    pub hop_rate_m_per_s: f64,
+    /// Road height under the wheel, m.
+    pub road_m: f64,
+    /// Road height rate seen by the wheel, m/s.
+    pub road_rate_m_per_s: f64,
+    /// Body displacement above this corner (z + y φ − x θ), m (up).
+    pub body_corner_m: f64,
+    /// Suspension travel = body corner − wheel, m (positive = extension from static).
+    pub suspension_travel_m: f64,
+    /// Tire deflection change = road − wheel, m (positive = more compression than static).
+    pub tire_deflection_m: f64,
+    /// Total tire load (static + dynamic), N (≥ 0 with unilateral contact).
+    pub tire_load_n: f64,
+    /// Dynamic tire load = total − static, N.
+    pub dynamic_load_n: f64,
+    /// Whether the tire touches the road (total load > 0).
+    pub in_contact: bool,
+}
+
+/// Everything known at one time step.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct StepSample {
+    /// Step index (0 = initial state); time is `step · dt_s`, never accumulated.
+    pub step: u64,
+    /// Time since the start of the drive, s (= step · dt).
+    pub t_s: f64,
+    /// Distance travelled by the front axle since the start, m.
+    pub distance_m: f64,
+    /// Body state.
+    pub body: BodyState,
+    /// Wheel states, FL, FR, RL, RR.
+    pub wheels: Corners<WheelState>,
+}
+
+/// Whether the time loop should go on after an observer has seen a sample.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Flow {
+    /// Keep integrating.
+    Continue,
+    /// Stop early (e.g. Ctrl-C); the run ends cleanly with what was simulated.
+    Stop,
+}
+
+/// Error an observer may return (e.g. the recorder's disk is full); it aborts the run.
+pub type ObserverError = Box<dyn std::error::Error + Send + Sync>;
+
+/// Receives every step of a drive.
+pub trait Observer {
+    /// Called once per step, in order, starting with step 0.
+    ///
+    /// # Errors
+    /// Any error aborts the drive and is returned by the solver.
+    fn observe(&mut self, sample: &StepSample) -> Result<Flow, ObserverError>;
+}
+
+impl<T: Observer + ?Sized> Observer for &mut T {
+    fn observe(&mut self, sample: &StepSample) -> Result<Flow, ObserverError> {
+        (**self).observe(sample)
+    }
+}
+
+impl<T: Observer + ?Sized> Observer for Box<T> {
+    fn observe(&mut self, sample: &StepSample) -> Result<Flow, ObserverError> {
+        (**self).observe(sample)
+    }
+}
+
+/// Feeds every sample to two observers (stops if either asks to).
+pub struct Tee<A, B>(pub A, pub B);
+
+impl<A: Observer, B: Observer> Observer for Tee<A, B> {
+    fn observe(&mut self, sample: &StepSample) -> Result<Flow, ObserverError> {
+        let a = self.0.observe(sample)?;
+        let b = self.1.observe(sample)?;
+        Ok(if a == Flow::Stop || b == Flow::Stop { Flow::Stop } else { Flow::Continue })
+    }
+}
