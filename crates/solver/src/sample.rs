@@ -107,6 +107,10 @@ impl<A: Observer, B: Observer> Observer for Tee<A, B> {
     fn observe(&mut self, sample: &StepSample) -> Result<Flow, ObserverError> {
         let a = self.0.observe(sample)?;
         let b = self.1.observe(sample)?;
-        Ok(if a == Flow::Stop || b == Flow::Stop { Flow::Stop } else { Flow::Continue })
+        Ok(if a == Flow::Stop || b == Flow::Stop {
+            Flow::Stop
+        } else {
+            Flow::Continue
+        })
     }
 }

@@ -1,0 +1,607 @@
+//! The time loop: Newmark (average acceleration by default) and classical RK4 over
+//! `M q̈ + C q̇ + K q = K_r y + C_r ẏ`, with linear or unilateral tire contact.
+//!
+//! **Unilateral contact.** The tire force is written as a total,
+//! `F_i = max(0, F_st,i + k_ti (y_i − z_i) + c_ti (ẏ_i − ż_i))`, and the equations become
+//! `M q̈ + C_s q̇ + K_s q = Σ_i e_i (F_i − F_st,i)` with the suspension-only matrices. While every
+//! wheel is in contact this is exactly the linear model. Newmark solves each step for the contact
+//! pattern (which wheels touch) by an active-set iteration: solve with the previous pattern,
+//! recompute the tire forces at the end of the step, and re-solve with the new pattern until it is
+//! consistent (the system is piecewise linear, so this converges in one or two passes). The
+//! effective matrices of each of the 16 patterns are built once, on first use. RK4 evaluates the
+//! max(0, ·) law directly in every stage.
+
+use crate::error::{SolverError, SolverResult};
+use crate::sample::{BodyState, Flow, Observer, StepSample, WheelState};
+use nalgebra::{Complex, SMatrix, SVector};
+use ridesim_model::{Corners, Dof, Mat7, Model, Vec7, Wheel, WheelInput};
+use serde::{Deserialize, Serialize};
+
+type Vec4 = SVector<f64, 4>;
+type Vec14 = SVector<f64, 14>;
+type Mat14 = SMatrix<f64, 14, 14>;
+
+/// Time-integration scheme.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Scheme {
+    /// Newmark-β with parameters γ and β. γ = 1/2, β = 1/4 (average acceleration, the
+    /// trapezoidal rule) is unconditionally stable, second order and free of numerical damping.
+    Newmark {
+        /// γ (≥ 1/2; γ > 1/2 adds numerical damping and drops to first order).
+        gamma: f64,
+        /// β (unconditionally stable when β ≥ γ/2).
+        beta: f64,
+    },
+    /// Classical fourth-order Runge–Kutta on the first-order state form.
+    Rk4,
+}
+
+impl Scheme {
+    /// Newmark average acceleration (γ = 1/2, β = 1/4), the default.
+    pub const fn newmark_average_acceleration() -> Self {
+        Scheme::Newmark {
+            gamma: 0.5,
+            beta: 0.25,
+        }
+    }
+
+    /// Short name (`newmark`, `rk4`).
+    pub fn name(&self) -> &'static str {
+        match self {
+            Scheme::Newmark { .. } => "newmark",
+            Scheme::Rk4 => "rk4",
+        }
+    }
+}
+
+impl Default for Scheme {
+    fn default() -> Self {
+        Self::newmark_average_acceleration()
+    }
+}
+
+/// Tire contact law.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Contact {
+    /// Linear tire: the force may go negative (the textbook model; matches the spectral solution).
+    Linear,
+    /// The tire cannot pull: total load = max(0, ·); an airborne wheel follows the suspension.
+    #[default]
+    Unilateral,
+}
+
+impl Contact {
+    /// Short name (`linear`, `unilateral`).
+    pub fn name(&self) -> &'static str {
+        match self {
+            Contact::Linear => "linear",
+            Contact::Unilateral => "unilateral",
+        }
+    }
+}
+
+/// Options of one drive.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SolverOptions {
+    /// Integration scheme (default Newmark average acceleration).
+    pub scheme: Scheme,
+    /// Time step, s (default 0.001).
+    pub dt_s: f64,
+    /// Tire contact law (default unilateral).
+    pub contact: Contact,
+}
+
+impl Default for SolverOptions {
+    fn default() -> Self {
+        SolverOptions {
+            scheme: Scheme::default(),
+            dt_s: 1e-3,
+            contact: Contact::Unilateral,
+        }
+    }
+}
+
+/// Initial state of a drive.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum InitialState {
+    /// Static equilibrium on the first road heights (K q = K_r y₀), at rest. Default.
+    StaticOnRoad,
+    /// Given displacement and velocity (from static equilibrium on a flat road).
+    Given {
+        /// Displacements q₀ (m, rad).
+        q: Vec7,
+        /// Velocities q̇₀ (m/s, rad/s).
+        v: Vec7,
+    },
+}
+
+/// Largest stable RK4 step for eigenvalue λ: the largest h with |R(λh)| ≤ 1,
+/// R(z) = 1 + z + z²/2 + z³/6 + z⁴/24 (bisection on the ray through λ).
+fn rk4_limit(lambda: Complex<f64>) -> f64 {
+    if lambda.norm() < 1e-12 {
+        return f64::INFINITY;
+    }
+    let r = |h: f64| {
+        let z = lambda * h;
+        (Complex::new(1.0, 0.0) + z + z * z / 2.0 + z * z * z / 6.0 + z * z * z * z / 24.0).norm()
+    };
+    let (mut lo, mut hi) = (0.0, 3.0 / lambda.norm());
+    if r(hi) <= 1.0 + 1e-12 {
+        return hi;
+    }
+    for _ in 0..80 {
+        let mid = 0.5 * (lo + hi);
+        if r(mid) <= 1.0 + 1e-12 {
+            lo = mid
+        } else {
+            hi = mid
+        }
+    }
+    lo
+}
+
+/// Per-pattern effective matrices (suspension + tires of the wheels in contact).
+#[derive(Clone, Copy)]
+struct Pattern {
+    /// Newmark: K̂⁻¹ and the history matrices of p̂ = f + A1 u + A2 v + A3 a.
+    khat_inv: Mat7,
+    a1: Mat7,
+    a2: Mat7,
+    a3: Mat7,
+}
+
+/// A prepared integrator for one model and options.
+pub struct Integrator<'m> {
+    model: &'m Model,
+    options: SolverOptions,
+    minv: Vec7,
+    kt: Vec4,
+    ct: Vec4,
+    static_load: Vec4,
+    patterns: [Option<Box<Pattern>>; 16],
+}
+
+const ALL_IN_CONTACT: usize = 0b1111;
+
+fn wheel_row(w: Wheel) -> usize {
+    w.dof().index()
+}
+
+impl<'m> Integrator<'m> {
+    /// Validates the options for this model and prepares the integrator.
+    ///
+    /// # Errors
+    /// [`SolverError::InvalidOption`] for a non-positive or non-finite dt or invalid Newmark
+    /// parameters, [`SolverError::StepTooLarge`] when dt exceeds the stability limit.
+    pub fn new(model: &'m Model, options: SolverOptions) -> SolverResult<Self> {
+        let dt = options.dt_s;
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(SolverError::InvalidOption {
+                field: "dt_s",
+                value: dt,
+                unit: "s",
+                requirement: "> 0".into(),
+            });
+        }
+        let kt = Vec4::from_fn(|i, _| model.corners[Wheel::ALL[i]].tire_stiffness_n_per_m);
+        let ct = Vec4::from_fn(|i, _| model.corners[Wheel::ALL[i]].tire_damping_n_s_per_m);
+        let static_load = Vec4::from_fn(|i, _| model.static_tire_load_n[Wheel::ALL[i]]);
+        let minv = model.mass.diagonal().map(|m| 1.0 / m);
+        let mut me = Integrator {
+            model,
+            options,
+            minv,
+            kt,
+            ct,
+            static_load,
+            patterns: Default::default(),
+        };
+        match options.scheme {
+            Scheme::Newmark { gamma, beta } => {
+                if !(gamma.is_finite() && gamma >= 0.5) {
+                    return Err(SolverError::InvalidOption {
+                        field: "newmark gamma",
+                        value: gamma,
+                        unit: "",
+                        requirement: ">= 0.5 (gamma < 1/2 is unstable)".into(),
+                    });
+                }
+                if !(beta.is_finite() && beta > 0.0) {
+                    return Err(SolverError::InvalidOption {
+                        field: "newmark beta",
+                        value: beta,
+                        unit: "",
+                        requirement: "> 0".into(),
+                    });
+                }
+                if beta < gamma / 2.0 {
+                    // Conditionally stable: ω_max h ≤ 1 / sqrt(γ/2 − β) (undamped limit).
+                    let omega_max = me.max_undamped_omega();
+                    let dt_max = 1.0 / ((gamma / 2.0 - beta).sqrt() * omega_max);
+                    if dt > dt_max {
+                        return Err(SolverError::StepTooLarge {
+                            dt_s: dt,
+                            dt_max_s: dt_max,
+                            lambda_max_per_s: omega_max,
+                            scheme: "newmark",
+                        });
+                    }
+                }
+            }
+            Scheme::Rk4 => {
+                let (dt_max, lam) = me.rk4_stability_limit();
+                if dt > dt_max {
+                    return Err(SolverError::StepTooLarge {
+                        dt_s: dt,
+                        dt_max_s: dt_max,
+                        lambda_max_per_s: lam,
+                        scheme: "rk4",
+                    });
+                }
+            }
+        }
+        me.pattern(ALL_IN_CONTACT);
+        Ok(me)
+    }
+
+    fn max_undamped_omega(&self) -> f64 {
+        let d = self.minv.map(f64::sqrt);
+        let a = Mat7::from_diagonal(&d) * self.model.stiffness * Mat7::from_diagonal(&d);
+        a.symmetric_eigenvalues().max().sqrt()
+    }
+
+    fn state_matrix(&self, k: &Mat7, c: &Mat7) -> Mat14 {
+        let minv = Mat7::from_diagonal(&self.minv);
+        let mut a = Mat14::zeros();
+        a.fixed_view_mut::<7, 7>(0, 7).copy_from(&Mat7::identity());
+        a.fixed_view_mut::<7, 7>(7, 0).copy_from(&(-minv * k));
+        a.fixed_view_mut::<7, 7>(7, 7).copy_from(&(-minv * c));
+        a
+    }
+
+    /// The largest stable RK4 step over every contact pattern, and the eigenvalue magnitude
+    /// that sets it.
+    pub fn rk4_stability_limit(&self) -> (f64, f64) {
+        let mut best = (f64::INFINITY, 0.0);
+        let patterns: &[usize] = if self.options.contact == Contact::Linear {
+            &[ALL_IN_CONTACT]
+        } else {
+            &[0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15]
+        };
+        for &p in patterns {
+            let (k, c) = self.pattern_kc(p);
+            let eig = self.state_matrix(&k, &c).complex_eigenvalues();
+            let scale = eig.iter().map(|l| l.norm()).fold(0.0, f64::max);
+            // Rigid-body (zero) eigenvalues of airborne patterns set no limit.
+            for lam in eig.iter().filter(|l| l.norm() > 1e-6 * scale) {
+                let h = rk4_limit(*lam);
+                if h < best.0 {
+                    best = (h, lam.norm());
+                }
+            }
+        }
+        best
+    }
+
+    fn pattern_kc(&self, p: usize) -> (Mat7, Mat7) {
+        let mut k = self.model.suspension_stiffness;
+        let mut c = self.model.suspension_damping;
+        for (i, w) in Wheel::ALL.iter().enumerate() {
+            if p & (1 << i) != 0 {
+                let r = wheel_row(*w);
+                k[(r, r)] += self.kt[i];
+                c[(r, r)] += self.ct[i];
+            }
+        }
+        (k, c)
+    }
+
+    fn pattern(&mut self, p: usize) -> &Pattern {
+        if self.patterns[p].is_none() {
+            let (k, c) = self.pattern_kc(p);
+            let h = self.options.dt_s;
+            let m = self.model.mass;
+            let (gamma, beta) = match self.options.scheme {
+                Scheme::Newmark { gamma, beta } => (gamma, beta),
+                Scheme::Rk4 => (0.5, 0.25),
+            };
+            let khat = k + c * (gamma / (beta * h)) + m * (1.0 / (beta * h * h));
+            let khat_inv = khat.try_inverse().unwrap_or_else(Mat7::zeros);
+            let a1 = m * (1.0 / (beta * h * h)) + c * (gamma / (beta * h));
+            let a2 = m * (1.0 / (beta * h)) + c * (gamma / beta - 1.0);
+            let a3 = m * (1.0 / (2.0 * beta) - 1.0) + c * (h * (gamma / (2.0 * beta) - 1.0));
+            self.patterns[p] = Some(Box::new(Pattern {
+                khat_inv,
+                a1,
+                a2,
+                a3,
+            }));
+        }
+        self.patterns[p].as_deref().expect("pattern just built")
+    }
+
+    /// Tire forces minus static loads for pattern `p` as a generalised force vector, and the
+    /// total tire loads (linear law, may be negative).
+    #[inline]
+    fn tire_loads(&self, q: &Vec7, v: &Vec7, y: &Vec4, yd: &Vec4) -> Vec4 {
+        Vec4::from_fn(|i, _| {
+            let r = wheel_row(Wheel::ALL[i]);
+            self.static_load[i] + self.kt[i] * (y[i] - q[r]) + self.ct[i] * (yd[i] - v[r])
+        })
+    }
+
+    fn contact_pattern(&self, loads: &Vec4) -> usize {
+        match self.options.contact {
+            Contact::Linear => ALL_IN_CONTACT,
+            Contact::Unilateral => (0..4)
+                .filter(|&i| loads[i] > 0.0)
+                .fold(0, |p, i| p | (1 << i)),
+        }
+    }
+
+    /// External force of pattern p: tires in contact push k_t y + c_t ẏ (their −k_t z, −c_t ż
+    /// terms are in the pattern's K and C); airborne wheels lose their static load.
+    #[inline]
+    fn pattern_force(&self, p: usize, y: &Vec4, yd: &Vec4) -> Vec7 {
+        let mut f = Vec7::zeros();
+        for i in 0..4 {
+            let r = wheel_row(Wheel::ALL[i]);
+            f[r] = if p & (1 << i) != 0 {
+                self.kt[i] * y[i] + self.ct[i] * yd[i]
+            } else {
+                -self.static_load[i]
+            };
+        }
+        f
+    }
+
+    /// Acceleration from the equations of motion (the contact law evaluated at this state).
+    #[inline]
+    fn acceleration(&self, q: &Vec7, v: &Vec7, y: &Vec4, yd: &Vec4) -> (Vec7, Vec4) {
+        let model = self.model;
+        let loads = self.tire_loads(q, v, y, yd);
+        let mut f = -(model.suspension_stiffness * q) - model.suspension_damping * v;
+        for i in 0..4 {
+            let r = wheel_row(Wheel::ALL[i]);
+            let total = match self.options.contact {
+                Contact::Linear => loads[i],
+                Contact::Unilateral => loads[i].max(0.0),
+            };
+            f[r] += total - self.static_load[i];
+        }
+        (f.component_mul(&self.minv), loads)
+    }
+
+    /// Runs a drive of `steps` steps after step 0, pulling one input per step (steps + 1 in
+    /// all) and streaming every step to `observer`. Returns the number of steps done (fewer than
+    /// `steps` if an observer asked to stop).
+    ///
+    /// # Errors
+    /// [`SolverError::InputExhausted`], [`SolverError::Diverged`] or an observer's error.
+    pub fn run(
+        &mut self,
+        inputs: &mut dyn Iterator<Item = Corners<WheelInput>>,
+        steps: u64,
+        initial: InitialState,
+        speed_m_per_s: f64,
+        observer: &mut dyn Observer,
+    ) -> SolverResult<u64> {
+        let to_vecs = |c: &Corners<WheelInput>| {
+            (
+                Vec4::from_fn(|i, _| c.0[i].z_m),
+                Vec4::from_fn(|i, _| c.0[i].zdot_m_per_s),
+            )
+        };
+        let first = inputs
+            .next()
+            .ok_or(SolverError::InputExhausted { step: 0, steps })?;
+        let (mut y, mut yd) = to_vecs(&first);
+        let (mut q, mut v) = match initial {
+            InitialState::StaticOnRoad => {
+                let rhs = self.model.road_stiffness * y;
+                let q = self
+                    .model
+                    .stiffness
+                    .cholesky()
+                    .map(|ch| ch.solve(&rhs))
+                    .ok_or_else(|| SolverError::Numerical("K not positive definite".into()))?;
+                (q, Vec7::zeros())
+            }
+            InitialState::Given { q, v } => (q, v),
+        };
+        let (mut a, mut loads) = self.acceleration(&q, &v, &y, &yd);
+        let dt = self.options.dt_s;
+        if self.emit(0, speed_m_per_s, (&q, &v, &a), (&y, &yd), &loads, observer)? == Flow::Stop {
+            return Ok(0);
+        }
+        let mut pattern = self.contact_pattern(&loads);
+        for step in 1..=steps {
+            let next = inputs
+                .next()
+                .ok_or(SolverError::InputExhausted { step, steps })?;
+            let (y1, yd1) = to_vecs(&next);
+            if let Some(w) = Wheel::ALL
+                .iter()
+                .find(|w| !(y1[w.index()].is_finite() && yd1[w.index()].is_finite()))
+            {
+                return Err(SolverError::NonFiniteInput {
+                    step,
+                    t_s: step as f64 * dt,
+                    wheel: w.key(),
+                });
+            }
+            match self.options.scheme {
+                Scheme::Newmark { gamma, beta } => {
+                    let mut p = pattern;
+                    let mut result = None;
+                    for _ in 0..6 {
+                        let f = self.pattern_force(p, &y1, &yd1);
+                        let pat = self.pattern(p);
+                        let phat = f + pat.a1 * q + pat.a2 * v + pat.a3 * a;
+                        let u1 = pat.khat_inv * phat;
+                        let a1 = (u1 - q) * (1.0 / (beta * dt * dt))
+                            - v * (1.0 / (beta * dt))
+                            - a * (1.0 / (2.0 * beta) - 1.0);
+                        let v1 = v + (a * (1.0 - gamma) + a1 * gamma) * dt;
+                        let l1 = self.tire_loads(&u1, &v1, &y1, &yd1);
+                        let p_new = self.contact_pattern(&l1);
+                        result = Some((u1, v1, a1, l1));
+                        if p_new == p {
+                            break;
+                        }
+                        p = p_new;
+                    }
+                    let (u1, v1, a1, l1) = result.expect("at least one pass");
+                    q = u1;
+                    v = v1;
+                    // Report the acceleration of the contact law at the new state (equals a1
+                    // when the pattern is consistent).
+                    let (acc, l) = if self.options.contact == Contact::Linear {
+                        (a1, l1)
+                    } else {
+                        self.acceleration(&q, &v, &y1, &yd1)
+                    };
+                    a = if self.options.contact == Contact::Linear {
+                        a1
+                    } else {
+                        acc
+                    };
+                    loads = l;
+                    pattern = self.contact_pattern(&loads);
+                }
+                Scheme::Rk4 => {
+                    let (ym, ydm) = ((y + y1) * 0.5, (yd + yd1) * 0.5);
+                    let mut x = Vec14::zeros();
+                    x.fixed_rows_mut::<7>(0).copy_from(&q);
+                    x.fixed_rows_mut::<7>(7).copy_from(&v);
+                    let f = |x: &Vec14, y: &Vec4, yd: &Vec4| -> Vec14 {
+                        let qq: Vec7 = x.fixed_rows::<7>(0).into();
+                        let vv: Vec7 = x.fixed_rows::<7>(7).into();
+                        let (acc, _) = self.acceleration(&qq, &vv, y, yd);
+                        let mut d = Vec14::zeros();
+                        d.fixed_rows_mut::<7>(0).copy_from(&vv);
+                        d.fixed_rows_mut::<7>(7).copy_from(&acc);
+                        d
+                    };
+                    let k1 = f(&x, &y, &yd);
+                    let k2 = f(&(x + k1 * (dt / 2.0)), &ym, &ydm);
+                    let k3 = f(&(x + k2 * (dt / 2.0)), &ym, &ydm);
+                    let k4 = f(&(x + k3 * dt), &y1, &yd1);
+                    x += (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (dt / 6.0);
+                    q = x.fixed_rows::<7>(0).into();
+                    v = x.fixed_rows::<7>(7).into();
+                    let (acc, l) = self.acceleration(&q, &v, &y1, &yd1);
+                    a = acc;
+                    loads = l;
+                }
+            }
+            y = y1;
+            yd = yd1;
+            if let Some(i) =
+                (0..7).find(|&i| !(q[i].is_finite() && v[i].is_finite() && a[i].is_finite()))
+            {
+                return Err(SolverError::Diverged {
+                    step,
+                    t_s: step as f64 * dt,
+                    dof: Dof::ALL[i].key(),
+                });
+            }
+            if self.emit(
+                step,
+                speed_m_per_s,
+                (&q, &v, &a),
+                (&y, &yd),
+                &loads,
+                observer,
+            )? == Flow::Stop
+            {
+                return Ok(step);
+            }
+        }
+        Ok(steps)
+    }
+
+    #[inline]
+    fn emit(
+        &self,
+        step: u64,
+        speed: f64,
+        (q, v, a): (&Vec7, &Vec7, &Vec7),
+        (y, yd): (&Vec4, &Vec4),
+        loads: &Vec4,
+        observer: &mut dyn Observer,
+    ) -> SolverResult<Flow> {
+        let s = self.sample(step, speed, q, v, a, y, yd, loads);
+        observer
+            .observe(&s)
+            .map_err(|e| SolverError::Observer(e.to_string()))
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    fn sample(
+        &self,
+        step: u64,
+        speed: f64,
+        q: &Vec7,
+        v: &Vec7,
+        a: &Vec7,
+        y: &Vec4,
+        yd: &Vec4,
+        loads: &Vec4,
+    ) -> StepSample {
+        let t_s = step as f64 * self.options.dt_s;
+        let body = BodyState {
+            heave_m: q[Dof::Heave.index()],
+            roll_rad: q[Dof::Roll.index()],
+            pitch_rad: q[Dof::Pitch.index()],
+            heave_rate_m_per_s: v[Dof::Heave.index()],
+            roll_rate_rad_per_s: v[Dof::Roll.index()],
+            pitch_rate_rad_per_s: v[Dof::Pitch.index()],
+            heave_acc_m_per_s2: a[Dof::Heave.index()],
+            roll_acc_rad_per_s2: a[Dof::Roll.index()],
+            pitch_acc_rad_per_s2: a[Dof::Pitch.index()],
+        };
+        let wheels = Corners::from_fn(|w| {
+            let i = w.index();
+            let r = wheel_row(w);
+            let c = &self.model.corners[w];
+            let body_corner = q[0] + c.y_m * q[1] - c.x_m * q[2];
+            let total = match self.options.contact {
+                Contact::Linear => loads[i],
+                Contact::Unilateral => loads[i].max(0.0),
+            };
+            WheelState {
+                hop_m: q[r],
+                hop_rate_m_per_s: v[r],
+                road_m: y[i],
+                road_rate_m_per_s: yd[i],
+                body_corner_m: body_corner,
+                suspension_travel_m: body_corner - q[r],
+                tire_deflection_m: y[i] - q[r],
+                tire_load_n: total,
+                dynamic_load_n: total - self.static_load[i],
+                in_contact: loads[i] > 0.0,
+            }
+        });
+        StepSample {
+            step,
+            t_s,
+            distance_m: speed * t_s,
+            body,
+            wheels,
+        }
+    }
+
+    /// The model this integrator runs.
+    pub fn model(&self) -> &Model {
+        self.model
+    }
+
+    /// The options in force.
+    pub fn options(&self) -> &SolverOptions {
+        &self.options
+    }
+}

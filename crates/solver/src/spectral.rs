@@ -1,0 +1,223 @@
+//! Frequency-domain solution of the linear model (linear tire contact): the expected RMS values of
+//! every drive statistic for a stationary Gaussian road, without simulating.
+//!
+//! For road inputs y = [y_FL, y_FR, y_RL, y_RR] the one-sided cross-spectral matrix at temporal
+//! frequency f = n·v is, with G(f) = G_d(n)/v, coherency γ(n) between the tracks and the
+//! wheelbase delay τ = L/v (rear = front delayed, S_ab = E[Y_a Y_b*]):
+//!
+//! ```text
+//!          FL        FR        RL          RR
+//! FL  [    G        γG        G e^{jωτ}   γG e^{jωτ} ]
+//! FR  [    γG       G         γG e^{jωτ}  G e^{jωτ}  ]
+//! RL  [    ·        ·         G           γG         ]
+//! RR  [    ·        ·         ·           G          ]   (Hermitian)
+//! ```
+//!
+//! An output with transfer row T(f) (1×4, per metre of road under each wheel) has PSD
+//! `S_o = T S_yy T^H` and variance `∫ S_o df`, integrated on a log-spaced grid over the road
+//! band [n_min v, n_max v]. Transfers come from `H(jω) = (K − ω²M + jωC)⁻¹(K_r + jωC_r)`:
+//! dynamic tire load `(k_t + jωc_t)(e_i − H_i)`, suspension travel `G_iᵀH`, accelerations
+//! `−ω² H`, Wk weighting `|W_k(f)|`.
+
+use crate::comfort::wk_magnitude;
+use crate::stats::{BodySummary, DriveSummary, WheelSummary};
+use nalgebra::{Complex, SMatrix};
+use ridesim_model::{Dof, Model, Wheel};
+use std::collections::BTreeMap;
+use std::f64::consts::PI;
+
+type C = Complex<f64>;
+type Row4 = SMatrix<C, 1, 4>;
+type Mat4c = SMatrix<C, 4, 4>;
+
+/// The stationary road seen by the car, as spectra.
+pub struct RoadSpectrum<'a> {
+    /// One-sided spatial displacement PSD of each track G_d(n), m³ (n in cycles/m), including
+    /// any filter the time-domain input applies (enveloping, interpolation).
+    pub track_psd_m3: &'a dyn Fn(f64) -> f64,
+    /// Left/right coherency γ(n) (real, −1..1).
+    pub coherency: &'a dyn Fn(f64) -> f64,
+    /// Lower band edge, cycles/m.
+    pub n_min_cycles_per_m: f64,
+    /// Upper band edge, cycles/m.
+    pub n_max_cycles_per_m: f64,
+}
+
+/// Number of log-spaced frequency points of the integration grid.
+pub const GRID_POINTS: usize = 4000;
+
+/// Standard normal CDF Φ(x) (via erfc, |error| < 1.2e-7).
+pub fn normal_cdf(x: f64) -> f64 {
+    0.5 * erfc(-x / std::f64::consts::SQRT_2)
+}
+
+/// Complementary error function (Numerical Recipes' Chebyshev fit, fractional error < 1.2e-7).
+fn erfc(x: f64) -> f64 {
+    let z = x.abs();
+    let t = 1.0 / (1.0 + 0.5 * z);
+    let r = t
+        * (-z * z - 1.26551223
+            + t * (1.00002368
+                + t * (0.37409196
+                    + t * (0.09678418
+                        + t * (-0.18628806
+                            + t * (0.27886807
+                                + t * (-1.13520398
+                                    + t * (1.48851587 + t * (-0.82215223 + t * 0.17087277)))))))))
+            .exp();
+    if x >= 0.0 { r } else { 2.0 - r }
+}
+
+/// The 4×4 cross-spectral matrix of the wheel inputs at temporal frequency `f_hz`, m²/Hz.
+pub fn input_cross_spectrum(
+    road: &RoadSpectrum,
+    wheelbase_m: f64,
+    speed_m_per_s: f64,
+    f_hz: f64,
+) -> Mat4c {
+    let n = f_hz / speed_m_per_s;
+    let g = if n >= road.n_min_cycles_per_m && n <= road.n_max_cycles_per_m {
+        (road.track_psd_m3)(n) / speed_m_per_s
+    } else {
+        0.0
+    };
+    let gamma = (road.coherency)(n);
+    let e = C::from_polar(1.0, 2.0 * PI * f_hz * wheelbase_m / speed_m_per_s);
+    let gc = C::new(g, 0.0);
+    let lr = C::new(gamma * g, 0.0);
+    // Index order FL, FR, RL, RR.
+    let mut s = Mat4c::zeros();
+    s[(0, 0)] = gc;
+    s[(1, 1)] = gc;
+    s[(2, 2)] = gc;
+    s[(3, 3)] = gc;
+    s[(0, 1)] = lr;
+    s[(2, 3)] = lr;
+    s[(0, 2)] = gc * e;
+    s[(1, 3)] = gc * e;
+    s[(0, 3)] = lr * e;
+    s[(1, 2)] = lr * e;
+    for a in 0..4 {
+        for b in 0..a {
+            s[(a, b)] = s[(b, a)].conj();
+        }
+    }
+    s
+}
+
+fn quad(t: &Row4, s: &Mat4c) -> f64 {
+    (t * s * t.adjoint())[(0, 0)].re
+}
+
+/// Expected drive statistics of the linear model on a stationary Gaussian road at constant
+/// speed. `duration_s` is used only for the VDV estimate 1.4·a_w·T^¼.
+pub fn expected_summary(
+    model: &Model,
+    road: &RoadSpectrum,
+    speed_m_per_s: f64,
+    duration_s: f64,
+) -> DriveSummary {
+    let f_lo = road.n_min_cycles_per_m * speed_m_per_s;
+    let f_hi = road.n_max_cycles_per_m * speed_m_per_s;
+    let l = model.wheelbase_m();
+    let ratio = (f_hi / f_lo).ln();
+    let mut load = [0.0; 4];
+    let mut travel = [0.0; 4];
+    let (mut heave, mut wk, mut roll, mut pitch) = (0.0, 0.0, 0.0, 0.0);
+    let mut prev: Option<(f64, [f64; 12])> = None;
+    for k in 0..GRID_POINTS {
+        let f = f_lo * (ratio * k as f64 / (GRID_POINTS - 1) as f64).exp();
+        let w = 2.0 * PI * f;
+        let h = match model.frequency_response(f) {
+            Some(h) => h,
+            None => continue,
+        };
+        let s = input_cross_spectrum(road, l, speed_m_per_s, f);
+        let mut vals = [0.0; 12];
+        for wh in Wheel::ALL {
+            let i = wh.index();
+            let r = wh.dof().index();
+            let c = &model.corners[wh];
+            let kt = C::new(c.tire_stiffness_n_per_m, w * c.tire_damping_n_s_per_m);
+            let t_load = Row4::from_fn(|_, a| {
+                kt * (if a == i {
+                    C::new(1.0, 0.0)
+                } else {
+                    C::new(0.0, 0.0)
+                } - h[(r, a)])
+            });
+            let g = model.geometry_vector(wh);
+            let t_travel = Row4::from_fn(|_, a| (0..7).map(|j| h[(j, a)] * g[j]).sum());
+            vals[i] = quad(&t_load, &s);
+            vals[4 + i] = quad(&t_travel, &s);
+        }
+        let acc = |d: Dof| Row4::from_fn(|_, a| h[(d.index(), a)] * (-w * w));
+        let th = acc(Dof::Heave);
+        vals[8] = quad(&th, &s);
+        vals[9] = vals[8] * wk_magnitude(f).powi(2);
+        vals[10] = quad(&acc(Dof::Roll), &s);
+        vals[11] = quad(&acc(Dof::Pitch), &s);
+        if let Some((fp, pv)) = prev {
+            let df = f - fp;
+            for i in 0..4 {
+                load[i] += 0.5 * (vals[i] + pv[i]) * df;
+                travel[i] += 0.5 * (vals[4 + i] + pv[4 + i]) * df;
+            }
+            heave += 0.5 * (vals[8] + pv[8]) * df;
+            wk += 0.5 * (vals[9] + pv[9]) * df;
+            roll += 0.5 * (vals[10] + pv[10]) * df;
+            pitch += 0.5 * (vals[11] + pv[11]) * df;
+        }
+        prev = Some((f, vals));
+    }
+    let wheels: BTreeMap<String, WheelSummary> = Wheel::ALL
+        .iter()
+        .map(|&wh| {
+            let i = wh.index();
+            let st = model.static_tire_load_n[wh];
+            let sigma = load[i].sqrt();
+            let dlc = sigma / st;
+            (
+                wh.key().to_string(),
+                WheelSummary {
+                    static_load_n: st,
+                    dynamic_load_rms_n: sigma,
+                    dlc,
+                    min_load_n: None,
+                    lift_off_fraction: if dlc > 0.0 {
+                        normal_cdf(-1.0 / dlc)
+                    } else {
+                        0.0
+                    },
+                    suspension_travel_rms_m: travel[i].sqrt(),
+                    suspension_travel_max_m: None,
+                },
+            )
+        })
+        .collect();
+    let aw = wk.sqrt();
+    DriveSummary {
+        wheels,
+        body: BodySummary {
+            heave_acc_rms_m_s2: heave.sqrt(),
+            heave_acc_wk_rms_m_s2: aw,
+            vdv_m_s1_75: 1.4 * aw * duration_s.max(0.0).powf(0.25),
+            roll_acc_rms_rad_s2: roll.sqrt(),
+            pitch_acc_rms_rad_s2: pitch.sqrt(),
+        },
+        evaluated_duration_s: duration_s,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn normal_cdf_values() {
+        assert!((normal_cdf(0.0) - 0.5).abs() < 1e-7);
+        assert!((normal_cdf(-1.0) - 0.158_655_25).abs() < 1e-6);
+        assert!((normal_cdf(-3.0) - 0.001_349_90).abs() < 1e-7);
+        assert!((normal_cdf(2.0) - 0.977_249_87).abs() < 1e-6);
+    }
+}

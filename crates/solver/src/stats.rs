@@ -1,0 +1,192 @@
+//! Drive statistics, accumulated step by step without storing the history.
+//!
+//! Definitions (after a settling time at the start, default 2 s, which is skipped):
+//! - dynamic load RMS: RMS of `F_i − F_st,i`; DLC = dynamic load RMS / static load;
+//! - minimum load: the smallest total tire load; lift-off fraction: the fraction of evaluated
+//!   steps with total load ≤ 0 (with linear contact: where the linear load would be negative);
+//! - suspension travel RMS and maximum |travel| (travel = body corner − wheel);
+//! - body heave acceleration RMS; its ISO 2631-1 Wk-weighted RMS (the digital [`WkFilter`] runs
+//!   from step 0 so its transient is also settled) and VDV = (∫ a_w⁴ dt)^¼ over the evaluated
+//!   time; roll and pitch acceleration RMS.
+
+use crate::comfort::WkFilter;
+use crate::sample::{Flow, Observer, ObserverError, StepSample};
+use ridesim_model::{Corners, Wheel};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+/// Default settling time skipped at the start of a drive, s.
+pub const DEFAULT_SETTLING_S: f64 = 2.0;
+
+/// Statistics of one wheel.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct WheelSummary {
+    /// Static tire load, N.
+    pub static_load_n: f64,
+    /// RMS of the dynamic tire load, N.
+    pub dynamic_load_rms_n: f64,
+    /// Dynamic load coefficient = dynamic load RMS / static load.
+    pub dlc: f64,
+    /// Minimum total tire load, N (null in the spectral expectation).
+    pub min_load_n: Option<f64>,
+    /// Fraction of time with zero load (spectral: Gaussian estimate Φ(−1/DLC)).
+    pub lift_off_fraction: f64,
+    /// RMS suspension travel, m.
+    pub suspension_travel_rms_m: f64,
+    /// Maximum |suspension travel|, m (null in the spectral expectation).
+    pub suspension_travel_max_m: Option<f64>,
+}
+
+/// Statistics of the body (comfort).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct BodySummary {
+    /// RMS body heave acceleration at the CG, m/s².
+    pub heave_acc_rms_m_s2: f64,
+    /// ISO 2631-1 Wk-weighted RMS heave acceleration, m/s².
+    pub heave_acc_wk_rms_m_s2: f64,
+    /// Vibration dose value of the Wk-weighted heave acceleration, m/s^1.75
+    /// (spectral: the estimate 1.4 a_w T^¼).
+    pub vdv_m_s1_75: f64,
+    /// RMS roll acceleration, rad/s².
+    pub roll_acc_rms_rad_s2: f64,
+    /// RMS pitch acceleration, rad/s².
+    pub pitch_acc_rms_rad_s2: f64,
+}
+
+/// Statistics of a drive (the `ridesim drive` summary contract).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DriveSummary {
+    /// Per wheel, keyed `fl`, `fr`, `rl`, `rr`.
+    pub wheels: BTreeMap<String, WheelSummary>,
+    /// Body comfort statistics.
+    pub body: BodySummary,
+    /// Evaluated duration (after settling), s.
+    pub evaluated_duration_s: f64,
+}
+
+impl DriveSummary {
+    /// The statistics of one wheel.
+    pub fn wheel(&self, w: Wheel) -> &WheelSummary {
+        &self.wheels[w.key()]
+    }
+}
+
+#[derive(Clone, Copy, Debug, Default)]
+struct WheelAcc {
+    dyn2: f64,
+    min_load: f64,
+    zero: u64,
+    travel2: f64,
+    travel_max: f64,
+}
+
+/// An [`Observer`] that accumulates the drive statistics.
+#[derive(Clone, Debug)]
+pub struct DriveStatistics {
+    dt_s: f64,
+    settle_steps: u64,
+    static_load_n: Corners<f64>,
+    wk: WkFilter,
+    n: u64,
+    wheels: Corners<WheelAcc>,
+    heave2: f64,
+    wk2: f64,
+    wk4: f64,
+    roll2: f64,
+    pitch2: f64,
+}
+
+impl DriveStatistics {
+    /// Statistics for a drive with time step `dt_s`, skipping the first `settling_s` seconds.
+    pub fn new(dt_s: f64, settling_s: f64, static_load_n: Corners<f64>) -> Self {
+        DriveStatistics {
+            dt_s,
+            settle_steps: (settling_s / dt_s).ceil().max(0.0) as u64,
+            static_load_n,
+            wk: WkFilter::new(dt_s),
+            n: 0,
+            wheels: Corners(
+                [WheelAcc {
+                    min_load: f64::INFINITY,
+                    ..Default::default()
+                }; 4],
+            ),
+            heave2: 0.0,
+            wk2: 0.0,
+            wk4: 0.0,
+            roll2: 0.0,
+            pitch2: 0.0,
+        }
+    }
+
+    /// Number of steps evaluated so far (after settling).
+    pub fn evaluated_steps(&self) -> u64 {
+        self.n
+    }
+
+    /// The summary of what has been observed.
+    pub fn summary(&self) -> DriveSummary {
+        let n = self.n.max(1) as f64;
+        let rms = |s2: f64| (s2 / n).sqrt();
+        let wheels = Wheel::ALL
+            .iter()
+            .map(|&w| {
+                let a = &self.wheels[w];
+                let st = self.static_load_n[w];
+                let dyn_rms = rms(a.dyn2);
+                (
+                    w.key().to_string(),
+                    WheelSummary {
+                        static_load_n: st,
+                        dynamic_load_rms_n: dyn_rms,
+                        dlc: dyn_rms / st,
+                        min_load_n: Some(if self.n > 0 { a.min_load } else { st }),
+                        lift_off_fraction: a.zero as f64 / n,
+                        suspension_travel_rms_m: rms(a.travel2),
+                        suspension_travel_max_m: Some(a.travel_max),
+                    },
+                )
+            })
+            .collect();
+        DriveSummary {
+            wheels,
+            body: BodySummary {
+                heave_acc_rms_m_s2: rms(self.heave2),
+                heave_acc_wk_rms_m_s2: rms(self.wk2),
+                vdv_m_s1_75: (self.wk4 * self.dt_s).powf(0.25),
+                roll_acc_rms_rad_s2: rms(self.roll2),
+                pitch_acc_rms_rad_s2: rms(self.pitch2),
+            },
+            evaluated_duration_s: self.n as f64 * self.dt_s,
+        }
+    }
+}
+
+impl Observer for DriveStatistics {
+    #[inline]
+    fn observe(&mut self, s: &StepSample) -> Result<Flow, ObserverError> {
+        let aw = self.wk.filter(s.body.heave_acc_m_per_s2);
+        if s.step < self.settle_steps {
+            return Ok(Flow::Continue);
+        }
+        self.n += 1;
+        for w in Wheel::ALL {
+            let ws = &s.wheels[w];
+            let acc = &mut self.wheels[w];
+            acc.dyn2 += ws.dynamic_load_n * ws.dynamic_load_n;
+            acc.min_load = acc.min_load.min(ws.tire_load_n);
+            if !ws.in_contact {
+                acc.zero += 1;
+            }
+            acc.travel2 += ws.suspension_travel_m * ws.suspension_travel_m;
+            acc.travel_max = acc.travel_max.max(ws.suspension_travel_m.abs());
+        }
+        let b = &s.body;
+        self.heave2 += b.heave_acc_m_per_s2 * b.heave_acc_m_per_s2;
+        self.wk2 += aw * aw;
+        self.wk4 += aw * aw * aw * aw;
+        self.roll2 += b.roll_acc_rad_per_s2 * b.roll_acc_rad_per_s2;
+        self.pitch2 += b.pitch_acc_rad_per_s2 * b.pitch_acc_rad_per_s2;
+        Ok(Flow::Continue)
+    }
+}
