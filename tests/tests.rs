@@ -7,3 +7,7 @@ mod util;
 mod model_validation;
 // `ridesim modes` end to end.
 mod cli_modes;
+// `ridesim drive`: contract, time vs frequency domain, lift-off, convergence.
+mod cli_drive;
+// `ridesim compare`: report, consistency with drive, CRN, serial = parallel.
+mod cli_compare;

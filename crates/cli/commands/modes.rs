@@ -64,6 +64,9 @@ pub struct CaseModes {
     pub tire_damping: bool,
     /// Modes sorted by undamped frequency.
     pub modes: Vec<ModeOut>,
+    /// The vehicle analysed (for captions; not serialised).
+    #[serde(skip)]
+    pub vehicle: ridesim_model::VehicleParams,
 }
 
 /// One mode in the JSON contract.
@@ -109,6 +112,7 @@ pub fn analyse(cases: &[Case], options: ModelOptions) -> Result<Vec<CaseModes>> 
                 rear_tire_stiffness_n_per_m: c.vehicle.tires.rear.vertical_stiffness_n_per_m,
                 tire_damping: options.tire_damping,
                 modes: modes.iter().map(ModeOut::from).collect(),
+                vehicle: c.vehicle.clone(),
             })
         })
         .collect()
@@ -191,6 +195,36 @@ pub fn csv(results: &[CaseModes]) -> String {
     s
 }
 
+fn caption(results: &[CaseModes], tire_damping: bool) -> Vec<String> {
+    let v = &results[0].vehicle;
+    vec![
+        format!(
+            "7-DOF full car (heave, roll, pitch, 4 wheel hops): {}: sprung mass {} kg, unsprung {}/{} kg per wheel, tracks {}/{} m,",
+            v.name,
+            v.sprung_mass_kg,
+            v.front_unsprung_mass_kg,
+            v.rear_unsprung_mass_kg,
+            v.front_track_m,
+            v.rear_track_m
+        ),
+        format!(
+            "springs {}/{} N/m per wheel, anti-roll bars {}/{} N·m/rad; undamped eig(K, M), modes matched across columns by label.",
+            v.front_spring_n_per_m,
+            v.rear_spring_n_per_m,
+            v.front_anti_roll_bar_n_m_per_rad,
+            v.rear_anti_roll_bar_n_m_per_rad
+        ),
+        format!(
+            "Tire damping {} (it does not change undamped frequencies). Colour normalised per row. Made by ridesim modes --heatmap.",
+            if tire_damping {
+                "included"
+            } else {
+                "left out (as in the paper)"
+            }
+        ),
+    ]
+}
+
 /// The heatmap of undamped frequencies: rows keyed by mode label when every case has each label
 /// exactly once, otherwise by sorted mode index.
 pub fn heatmap(results: &[CaseModes], tire_damping: bool) -> Heatmap {
@@ -229,16 +263,12 @@ pub fn heatmap(results: &[CaseModes], tire_damping: bool) -> Heatmap {
         .unzip();
     Heatmap {
         title: "Undamped natural frequencies [Hz] per mode and tire scenario".into(),
-        caption: vec![
-            "7-DOF full car (heave, roll, pitch, 4 wheel hops), paper Table 1: sprung mass 1370 kg, unsprung 47 kg/wheel,".into(),
-            "full tracks 1.511/1.559 m, springs 28/98 kN/m (N/m, not Ns/m), no anti-roll bars; undamped eig(K, M).".into(),
-            format!(
-                "Tire damping {} (it does not change undamped frequencies). Colour normalised per row; ridesim modes --heatmap.",
-                if tire_damping { "5020 N·s/m per tire included" } else { "left out (as in the paper)" }
-            ),
-        ],
+        caption: caption(results, tire_damping),
         rows,
-        cols: results.iter().map(|c| format!("S{}", scenario_key(c))).collect(),
+        cols: results
+            .iter()
+            .map(|c| format!("S{}", scenario_key(c)))
+            .collect(),
         values,
         decimals: 2,
     }

@@ -3,6 +3,7 @@
 //! atomically. PNG text uses the DejaVu Sans font embedded in the binary (assets/), so no system
 //! font is needed; SVG text is left to the viewer's sans-serif font.
 
+pub mod chart;
 pub mod heatmap;
 
 use anyhow::{Context, Result, bail};
@@ -67,6 +68,8 @@ pub fn format_of(path: &Path) -> Result<Format> {
 /// Renders `fig` to `path` (SVG or PNG by extension), writing atomically.
 pub fn save(path: &Path, fig: &impl Figure) -> Result<()> {
     let size = fig.size();
+    // Text layout (axis labels) needs font metrics for SVG too.
+    register_font();
     match format_of(path)? {
         Format::Svg => {
             let mut text = String::new();

@@ -1,0 +1,200 @@
+//! Line and scatter charts on plotters' Cartesian axes (used by the compare report).
+
+use super::{DrawResult, Figure, series_color};
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+/// One series of a line chart.
+pub struct Series {
+    /// Legend label.
+    pub label: String,
+    /// (x, y) points.
+    pub points: Vec<(f64, f64)>,
+    /// Dashed line (drawn as markers joined by a thinner line).
+    pub dashed: bool,
+    /// Colour index into the series palette.
+    pub color: usize,
+}
+
+/// A line chart with legend.
+pub struct LineChart {
+    /// Title.
+    pub title: String,
+    /// X-axis label.
+    pub x_label: String,
+    /// Y-axis label.
+    pub y_label: String,
+    /// Series.
+    pub series: Vec<Series>,
+    /// Caption line under the title.
+    pub caption: String,
+}
+
+fn bounds(points: impl Iterator<Item = (f64, f64)>) -> ((f64, f64), (f64, f64)) {
+    let (mut x0, mut x1, mut y0, mut y1) = (
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    );
+    for (x, y) in points.filter(|(x, y)| x.is_finite() && y.is_finite()) {
+        x0 = x0.min(x);
+        x1 = x1.max(x);
+        y0 = y0.min(y);
+        y1 = y1.max(y);
+    }
+    if !x0.is_finite() {
+        return ((0.0, 1.0), (0.0, 1.0));
+    }
+    let pad = |a: f64, b: f64| {
+        let d = if b > a {
+            (b - a) * 0.08
+        } else {
+            a.abs().max(1e-9) * 0.1
+        };
+        (a - d, b + d)
+    };
+    (pad(x0, x1), pad(y0, y1))
+}
+
+impl Figure for LineChart {
+    fn size(&self) -> (u32, u32) {
+        (1000, 620)
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
+        root.fill(&WHITE)?;
+        let ((x0, x1), (y0, y1)) =
+            bounds(self.series.iter().flat_map(|s| s.points.iter().copied()));
+        let (top, bottom) = root.split_vertically(40);
+        top.draw(&Text::new(
+            self.title.clone(),
+            (10, 4),
+            ("sans-serif", 18).into_font(),
+        ))?;
+        top.draw(&Text::new(
+            self.caption.clone(),
+            (10, 24),
+            ("sans-serif", 12).into_font().color(&RGBColor(70, 70, 70)),
+        ))?;
+        let mut chart = ChartBuilder::on(&bottom)
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(70)
+            .build_cartesian_2d(x0..x1, y0..y1)?;
+        chart
+            .configure_mesh()
+            .x_desc(self.x_label.clone())
+            .y_desc(self.y_label.clone())
+            .label_style(("sans-serif", 12))
+            .draw()?;
+        for s in &self.series {
+            let color = series_color(s.color);
+            let style = if s.dashed {
+                color.stroke_width(1)
+            } else {
+                color.stroke_width(2)
+            };
+            chart
+                .draw_series(LineSeries::new(s.points.clone(), style))?
+                .label(s.label.clone())
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
+                });
+            let marker = if s.dashed { 3 } else { 4 };
+            chart.draw_series(s.points.iter().map(|&p| {
+                if s.dashed {
+                    EmptyElement::at(p) + Cross::new((0, 0), marker, color.stroke_width(1))
+                } else {
+                    EmptyElement::at(p) + Cross::new((0, 0), 0, color.stroke_width(1))
+                }
+            }))?;
+            chart.draw_series(
+                s.points
+                    .iter()
+                    .map(|&p| Circle::new(p, marker, color.filled())),
+            )?;
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 11))
+            .position(SeriesLabelPosition::UpperLeft)
+            .draw()?;
+        Ok(())
+    }
+}
+
+/// A labelled scatter plot (one point per item).
+pub struct Scatter {
+    /// Title.
+    pub title: String,
+    /// Caption line.
+    pub caption: String,
+    /// X-axis label.
+    pub x_label: String,
+    /// Y-axis label.
+    pub y_label: String,
+    /// (label, x, y, x_err, y_err) per point; errors are half-widths (0 for none).
+    pub points: Vec<(String, f64, f64, f64, f64)>,
+}
+
+impl Figure for Scatter {
+    fn size(&self) -> (u32, u32) {
+        (1000, 640)
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
+        root.fill(&WHITE)?;
+        let ((x0, x1), (y0, y1)) = bounds(
+            self.points
+                .iter()
+                .flat_map(|p| [(p.1 - p.3, p.2 - p.4), (p.1 + p.3, p.2 + p.4)]),
+        );
+        let (top, bottom) = root.split_vertically(40);
+        top.draw(&Text::new(
+            self.title.clone(),
+            (10, 4),
+            ("sans-serif", 18).into_font(),
+        ))?;
+        top.draw(&Text::new(
+            self.caption.clone(),
+            (10, 24),
+            ("sans-serif", 12).into_font().color(&RGBColor(70, 70, 70)),
+        ))?;
+        let mut chart = ChartBuilder::on(&bottom)
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(70)
+            .build_cartesian_2d(x0..x1, y0..y1)?;
+        chart
+            .configure_mesh()
+            .x_desc(self.x_label.clone())
+            .y_desc(self.y_label.clone())
+            .label_style(("sans-serif", 12))
+            .draw()?;
+        for (i, (label, x, y, ex, ey)) in self.points.iter().enumerate() {
+            let c = series_color(i);
+            if *ex > 0.0 {
+                chart.draw_series(std::iter::once(PathElement::new(
+                    vec![(x - ex, *y), (x + ex, *y)],
+                    c.stroke_width(1),
+                )))?;
+            }
+            if *ey > 0.0 {
+                chart.draw_series(std::iter::once(PathElement::new(
+                    vec![(*x, y - ey), (*x, y + ey)],
+                    c.stroke_width(1),
+                )))?;
+            }
+            chart.draw_series(std::iter::once(Circle::new((*x, *y), 5, c.filled())))?;
+            chart.draw_series(std::iter::once(Text::new(
+                label.clone(),
+                (*x, *y),
+                ("sans-serif", 12).into_font(),
+            )))?;
+        }
+        Ok(())
+    }
+}

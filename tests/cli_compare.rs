@@ -1,0 +1,203 @@
+//! `ridesim compare` end to end: report files, per-run equality with `ridesim drive`, common
+//! random numbers, serial = parallel, simulated vs spectral DLC over the default sweep, bad input.
+
+use crate::util::{assert_bad_input, ridesim, scratch};
+use serde_json::Value;
+
+fn compare(args: &[&str], out: &std::path::Path) -> Value {
+    let mut all = vec!["compare", "--out", out.to_str().unwrap()];
+    all.extend_from_slice(args);
+    let run = ridesim(&all);
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
+}
+
+const SMALL: [&str; 10] = [
+    "--scenarios",
+    "1,4,9",
+    "--classes",
+    "B,D",
+    "--speeds-kmh",
+    "60,100",
+    "--seeds",
+    "1,2",
+    "--length-m",
+    "700",
+];
+
+#[test]
+fn small_sweep_is_consistent_with_drive_serial_and_crn() {
+    let dir = scratch("cli_compare_small");
+    let par = compare(&SMALL, &dir.join("par"));
+    let mut serial_args = SMALL.to_vec();
+    serial_args.push("--serial");
+    let ser = compare(&serial_args, &dir.join("ser"));
+    let runs = par["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 3 * 2 * 2 * 2, "every combination present");
+    // Parallel and serial give identical results.
+    assert_eq!(par["runs"], ser["runs"]);
+    assert_eq!(par["aggregates"], ser["aggregates"]);
+    // Common random numbers: one road digest per (class, seed), whatever the tire set and speed.
+    for a in runs {
+        for b in runs {
+            if a["road"] == b["road"] && a["seed"] == b["seed"] {
+                assert_eq!(a["road_digest"], b["road_digest"]);
+            }
+            if a["road"] == b["road"] && a["seed"] != b["seed"] {
+                assert_ne!(a["road_digest"], b["road_digest"]);
+            }
+        }
+    }
+    // A run equals `ridesim drive` with the same settings, to the last bit.
+    let pick = runs
+        .iter()
+        .find(|r| {
+            r["scenario"] == 4
+                && r["road"] == "class D"
+                && r["speed_kmh"] == 100.0
+                && r["seed"] == 2
+        })
+        .unwrap();
+    let out = dir.join("drive.json");
+    let run = ridesim(&[
+        "drive",
+        "--scenario",
+        "4",
+        "--class",
+        "D",
+        "--speed-kmh",
+        "100",
+        "--seed",
+        "2",
+        "--length-m",
+        "700",
+        "--spectral",
+        "--summary-json",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    let d: Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    assert_eq!(pick["simulated"]["wheels"], d["wheels"]);
+    assert_eq!(pick["simulated"]["body"], d["body"]);
+    assert_eq!(pick["spectral"]["wheels"], d["spectral"]["wheels"]);
+    // Report files exist and parse; the CSV holds runs and aggregates.
+    let csv = std::fs::read_to_string(dir.join("par/summary.csv")).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    let cols = lines[0].split(',').count();
+    assert!(lines.iter().all(|l| l.split(',').count() == cols));
+    assert_eq!(lines.iter().filter(|l| l.starts_with("run,")).count(), 24);
+    assert_eq!(lines.iter().filter(|l| l.starts_with("mean,")).count(), 12);
+    let report = std::fs::read_to_string(dir.join("par/report.md")).unwrap();
+    assert!(report.contains("## class D at 100 km/h") && report.contains("## Modal analysis"));
+    for name in [
+        "dlc_by_tire_set",
+        "tradeoff",
+        "liftoff_vs_speed",
+        "modes_heatmap",
+    ] {
+        let svg = std::fs::read_to_string(dir.join(format!("par/{name}.svg"))).unwrap();
+        assert!(
+            svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"),
+            "{name}.svg"
+        );
+        let png = std::fs::read(dir.join(format!("par/{name}.png"))).unwrap();
+        assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n", "{name}.png");
+    }
+    // An existing report is not overwritten without --force.
+    let again = ridesim(&[
+        "compare",
+        "--out",
+        dir.join("par").to_str().unwrap(),
+        "--scenarios",
+        "1",
+        "--classes",
+        "A",
+        "--speeds-kmh",
+        "50",
+        "--seeds",
+        "1",
+        "--length-m",
+        "100",
+    ]);
+    assert_bad_input(&again, &["already exists", "--force"]);
+    let forced = ridesim(&[
+        "compare",
+        "--force",
+        "--out",
+        dir.join("par").to_str().unwrap(),
+        "--scenarios",
+        "1",
+        "--classes",
+        "A",
+        "--speeds-kmh",
+        "50",
+        "--seeds",
+        "1",
+        "--length-m",
+        "100",
+    ]);
+    assert_eq!(forced.code, 0, "{}", forced.stderr);
+}
+
+#[test]
+fn val_default_sweep_simulated_dlc_agrees_with_spectral() {
+    // The README's main job on the built-in default (12 tire sets × A–E × 50/80/110 km/h × 3 seeds).
+    // Where no wheel lifts off (< 0.1 % of the time) the unilateral model is the linear one, so the
+    // mean DLC over the three seeds must match the frequency-domain expectation: tolerance 4 standard
+    // errors of an RMS over 3 records of at least 63 s with 5 Hz bandwidth (≈ 4.2 %) + 1.5 %.
+    let dir = scratch("cli_compare_default");
+    let v = compare(&[], &dir.join("report"));
+    assert_eq!(v["runs"].as_array().unwrap().len(), 12 * 5 * 3 * 3);
+    let mut checked = 0;
+    for a in v["aggregates"].as_array().unwrap() {
+        for w in ["fl", "fr", "rl", "rr"] {
+            if a["mean"][format!("lift_off_fraction_{w}")]
+                .as_f64()
+                .unwrap()
+                > 1e-3
+            {
+                continue;
+            }
+            let sim = a["mean"][format!("dlc_{w}")].as_f64().unwrap();
+            let spec = a["mean"][format!("spectral_dlc_{w}")].as_f64().unwrap();
+            assert!(
+                (sim / spec - 1.0).abs() < 0.057,
+                "{} {} {} km/h {w}: sim {sim} spectral {spec}",
+                a["tire_set"],
+                a["road"],
+                a["speed_kmh"]
+            );
+            checked += 1;
+        }
+    }
+    assert!(checked > 200, "only {checked} aggregates without lift-off");
+}
+
+#[test]
+fn bad_input_exits_2() {
+    let dir = scratch("cli_compare_bad");
+    let out = dir.join("r");
+    let o = out.to_str().unwrap();
+    assert_bad_input(
+        &ridesim(&["compare", "--out", o, "--scenarios", "13"]),
+        &["scenario", "13"],
+    );
+    assert_bad_input(&ridesim(&["compare", "--out", o, "--classes", "Q"]), &["Q"]);
+    assert_bad_input(
+        &ridesim(&["compare", "--out", o, "--speeds-kmh", "0"]),
+        &["--speeds-kmh", "0 km/h"],
+    );
+    assert_bad_input(
+        &ridesim(&["compare", "--out", o, "--seeds", "x"]),
+        &["--seeds", "x"],
+    );
+    assert_bad_input(
+        &ridesim(&["compare", "--out", o, "--length-m", "-1"]),
+        &["--length-m", "-1"],
+    );
+    assert_bad_input(
+        &ridesim(&["compare", "--out", "/nonexistent-dir/r"]),
+        &["/nonexistent-dir"],
+    );
+    assert!(!out.exists(), "no half-written report");
+}
