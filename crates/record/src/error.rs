@@ -1,0 +1,58 @@
+//! The recorder's error type.
+
+use std::path::PathBuf;
+
+/// Everything that can go wrong while recording.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum RecordError {
+    /// The MCAP writer failed (I/O error, disk full, ...).
+    #[error("MCAP write failed: {0}")]
+    Mcap(#[from] mcap::McapError),
+    /// A file-system operation on the output failed.
+    #[error("{what} {}: {source}", path.display())]
+    Io {
+        /// What was being done ("cannot create MCAP file", ...).
+        what: &'static str,
+        /// The path concerned.
+        path: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// The target file exists and overwriting was not allowed.
+    #[error("MCAP file {} already exists (use --force to overwrite it)", path.display())]
+    Exists {
+        /// The existing file.
+        path: PathBuf,
+    },
+    /// A value to record is NaN or infinite (JSON would turn it into `null`).
+    #[error(
+        "refusing to record non-finite value {value} in {topic} field `{field}` at log time {log_time_ns} ns"
+    )]
+    NonFinite {
+        /// Topic of the message.
+        topic: &'static str,
+        /// Field name.
+        field: &'static str,
+        /// The offending value.
+        value: f64,
+        /// Log time of the message, ns.
+        log_time_ns: u64,
+    },
+    /// Log times must start above zero and never decrease.
+    #[error(
+        "log time {log_time_ns} ns is invalid: it must be > 0 ns and >= the previous log time {previous_ns} ns"
+    )]
+    BadLogTime {
+        /// The rejected log time, ns.
+        log_time_ns: u64,
+        /// The last accepted log time, ns (0 before the first message).
+        previous_ns: u64,
+    },
+    /// Invalid recorder setup (geometry, road profile, rates).
+    #[error("invalid recorder setup: {0}")]
+    Setup(String),
+}
+
+/// Result alias of the recorder.
+pub type RecordResult<T> = Result<T, RecordError>;
