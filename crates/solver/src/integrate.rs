@@ -436,6 +436,7 @@ impl<'m> Integrator<'m> {
                 Scheme::Newmark { gamma, beta } => {
                     let mut p = pattern;
                     let mut result = None;
+                    let mut consistent = false;
                     for _ in 0..6 {
                         let f = self.pattern_force(p, &y1, &yd1);
                         let pat = self.pattern(p);
@@ -449,6 +450,7 @@ impl<'m> Integrator<'m> {
                         let p_new = self.contact_pattern(&l1);
                         result = Some((u1, v1, a1, l1));
                         if p_new == p {
+                            consistent = true;
                             break;
                         }
                         p = p_new;
@@ -456,19 +458,16 @@ impl<'m> Integrator<'m> {
                     let (u1, v1, a1, l1) = result.expect("at least one pass");
                     q = u1;
                     v = v1;
-                    // Report the acceleration of the contact law at the new state (equals a1
-                    // when the pattern is consistent).
-                    let (acc, l) = if self.options.contact == Contact::Linear {
-                        (a1, l1)
+                    // With a consistent pattern the Newmark acceleration is the contact law's;
+                    // otherwise (an unresolved switch) re-evaluate the law at the new state.
+                    if consistent {
+                        a = a1;
+                        loads = l1;
                     } else {
-                        self.acceleration(&q, &v, &y1, &yd1)
-                    };
-                    a = if self.options.contact == Contact::Linear {
-                        a1
-                    } else {
-                        acc
-                    };
-                    loads = l;
+                        let (acc, l) = self.acceleration(&q, &v, &y1, &yd1);
+                        a = acc;
+                        loads = l;
+                    }
                     pattern = self.contact_pattern(&loads);
                 }
                 Scheme::Rk4 => {
