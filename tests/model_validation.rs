@@ -114,6 +114,31 @@ fn val_jazar_asymmetric_convention_p() {
 }
 
 #[test]
+fn val_jazar_convention_j() {
+    // Convention J (the seed paper's / Jazar's printed rear arms): RL at +b2, RR at −b1,
+    // b1 = 0.7, b2 = 0.75 (model.md §7.1, computed).
+    let y = [0.7, -0.75, 0.75, -0.7];
+    let no_bar = [
+        0.83955, 1.11312, 1.46373, 8.42719, 8.43339, 10.01903, 10.02189,
+    ];
+    let bar = [
+        0.98590, 1.11317, 1.46382, 8.42719, 8.43339, 10.02188, 10.24541,
+    ];
+    assert_freqs(&freqs(&jazar(y, 0.0, 0.0)), &no_bar, 2e-5, "J no bar");
+    let m = jazar(y, 1e4, 0.0);
+    assert_freqs(&freqs(&m), &bar, 2e-5, "J front bar");
+    let scale = ridesim_model::STANDARD_GRAVITY_M_PER_S2 / 9.81;
+    let want = [2632.3, 2628.2, 2756.8, 2754.0];
+    for w in Wheel::ALL {
+        let got = m.static_tire_load_n[w];
+        assert!(
+            (got - want[w.index()] * scale).abs() < 0.06 * scale,
+            "{w:?}: {got}"
+        );
+    }
+}
+
+#[test]
 fn val_rao_pitch_bounce_rigid_tire_limit() {
     // Rao, Mechanical Vibrations, automobile pitch-bounce example (published 0.93254 / 1.50148 Hz).
     // Rigid tires (1e10 N/m) reduce the 7-DOF to the 2-DOF pitch-bounce model; roll is

@@ -432,6 +432,14 @@ fn sweep(
     })
 }
 
+/// Appends `,value` (empty for a non-finite value: no NaN in the CSV).
+fn push_cell(s: &mut String, v: f64) {
+    s.push(',');
+    if v.is_finite() {
+        let _ = write!(s, "{v}");
+    }
+}
+
 fn csv(sweep: &Sweep) -> String {
     let names: Vec<String> = metrics(&sweep.runs[0])
         .into_iter()
@@ -458,15 +466,7 @@ fn csv(sweep: &Sweep) -> String {
             r.road_digest
         );
         for (_, v) in metrics(r) {
-            let _ = write!(
-                s,
-                ",{}",
-                if v.is_finite() {
-                    v.to_string()
-                } else {
-                    String::new()
-                }
-            );
+            push_cell(&mut s, v);
         }
         s.push('\n');
     }
@@ -481,16 +481,7 @@ fn csv(sweep: &Sweep) -> String {
                 a.speed_kmh
             );
             for n in &names {
-                let v = map[n];
-                let _ = write!(
-                    s,
-                    ",{}",
-                    if v.is_finite() {
-                        v.to_string()
-                    } else {
-                        String::new()
-                    }
-                );
+                push_cell(&mut s, map[n]);
             }
             s.push('\n');
         }
@@ -747,23 +738,33 @@ fn plots(
 ) -> Result<()> {
     let v = mid(speeds);
     let idx = |label: &str| cases.iter().position(|c| c.0 == label).unwrap_or(0) as f64 + 1.0;
+    // DLC relative to the first tire set (common random numbers make these differences precise;
+    // the absolute values are in report.md).
     let mut series = Vec::new();
     for (ri, road) in roads.iter().enumerate() {
         for (axle, dashed) in [("front", false), ("rear", true)] {
-            let pts: Vec<(f64, f64)> = sweep
+            let rows: Vec<&AggRow> = sweep
                 .aggregates
                 .iter()
                 .filter(|a| a.road == road.label && a.speed_kmh == v)
-                .map(|a| {
-                    (
-                        idx(&a.tire_set),
-                        if dashed {
-                            rear(a, "dlc").0
-                        } else {
-                            front(a, "dlc").0
-                        },
-                    )
-                })
+                .collect();
+            let value = |a: &AggRow| {
+                if dashed {
+                    rear(a, "dlc").0
+                } else {
+                    front(a, "dlc").0
+                }
+            };
+            let Some(reference) = rows
+                .iter()
+                .find(|a| a.tire_set == cases[0].0)
+                .map(|a| value(a))
+            else {
+                continue;
+            };
+            let pts = rows
+                .iter()
+                .map(|a| (idx(&a.tire_set), 100.0 * (value(a) / reference - 1.0)))
                 .collect();
             series.push(Series {
                 label: format!("{} {axle}", road.label),
@@ -774,19 +775,12 @@ fn plots(
         }
     }
     let dlc = LineChart {
-        title: format!("Dynamic load coefficient per tire set at {v:.0} km/h"),
-        caption: format!(
-            "x: tire set 1..{} ({}); solid = front, dashed = rear; mean over seeds",
-            cases.len(),
-            cases
-                .iter()
-                .map(|c| c.0.as_str())
-                .collect::<Vec<_>>()
-                .join(", ")
-        ),
+        title: format!("Dynamic load coefficient per tire set at {v:.0} km/h, relative to {}", cases[0].0),
+        caption: "solid = front axle, dashed = rear axle; mean over seeds; every set drives the same roads (common random numbers)".into(),
         x_label: "tire set".into(),
-        y_label: "DLC = RMS dynamic load / static load".into(),
+        y_label: format!("DLC change vs {} [%]", cases[0].0),
         series,
+        x_ticks: Some(cases.iter().map(|c| c.0.clone()).collect()),
     };
     let tradeoff_road = roads
         .iter()
@@ -796,29 +790,21 @@ fn plots(
         .aggregates
         .iter()
         .filter(|a| a.road == tradeoff_road.label && a.speed_kmh == v)
+        // No error bars: the seed-to-seed scatter is common to all sets (same roads) and would
+        // overstate the uncertainty of their differences.
         .map(|a| {
-            let (f, fc) = front(a, "dlc");
             (
                 a.tire_set.clone(),
                 a.mean["heave_acc_wk_rms_m_s2"],
-                f,
-                a.ci95["heave_acc_wk_rms_m_s2"].max(0.0),
-                fc.max(0.0),
-            )
-        })
-        .map(|(l, x, y, ex, ey)| {
-            (
-                l,
-                x,
-                y,
-                if ex.is_finite() { ex } else { 0.0 },
-                if ey.is_finite() { ey } else { 0.0 },
+                front(a, "dlc").0,
+                0.0,
+                0.0,
             )
         })
         .collect();
     let trade = Scatter {
         title: format!("Comfort vs road holding, {} at {v:.0} km/h", tradeoff_road.label),
-        caption: "lower-left is better: less body acceleration (ISO 2631 Wk) and steadier front wheel loads; bars = 95 % CI over seeds".into(),
+        caption: "lower-left is better: less body acceleration (ISO 2631 Wk) and steadier front wheel loads; mean over seeds, same roads for every set".into(),
         x_label: "heave acceleration Wk RMS [m/s²]".into(),
         y_label: "front DLC".into(),
         points: pts,
@@ -845,6 +831,7 @@ fn plots(
         x_label: "speed [km/h]".into(),
         y_label: "lift-off fraction".into(),
         series: lift_series,
+        x_ticks: None,
     };
     let mut heat = super::modes::heatmap(modal, tire_damping);
     heat.cols = cases.iter().map(|c| c.0.clone()).collect();
@@ -970,6 +957,15 @@ pub fn run(args: CompareArgs) -> Result<()> {
     let _ = std::fs::remove_dir_all(&tmp);
     std::fs::create_dir_all(&tmp)
         .with_context(|| format!("cannot create output folder {}", out.display()))?;
+    // Ctrl-C: remove the unfinished report folder and stop (no half-written report is left).
+    {
+        let tmp = tmp.clone();
+        let _ = ctrlc::set_handler(move || {
+            let _ = std::fs::remove_dir_all(&tmp);
+            eprintln!("ridesim: compare interrupted; no report written");
+            std::process::exit(130);
+        });
+    }
     let result = (|| -> Result<Sweep> {
         if args.mcap {
             std::fs::create_dir_all(tmp.join("mcap"))?;

@@ -28,6 +28,8 @@ pub struct LineChart {
     pub series: Vec<Series>,
     /// Caption line under the title.
     pub caption: String,
+    /// Category names for x = 1, 2, ... (a categorical x axis), or `None` for numbers.
+    pub x_ticks: Option<Vec<String>>,
 }
 
 fn bounds(points: impl Iterator<Item = (f64, f64)>) -> ((f64, f64), (f64, f64)) {
@@ -57,37 +59,66 @@ fn bounds(points: impl Iterator<Item = (f64, f64)>) -> ((f64, f64), (f64, f64)) 
     (pad(x0, x1), pad(y0, y1))
 }
 
+type Axes<'a, DB> = ChartContext<
+    'a,
+    DB,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+
+/// White background, title and caption, and labelled Cartesian axes over `bounds`.
+fn axes<'a, DB: DrawingBackend>(
+    root: &'a DrawingArea<DB, Shift>,
+    [title, caption, x_label, y_label]: [&String; 4],
+    ((x0, x1), (y0, y1)): ((f64, f64), (f64, f64)),
+    x_ticks: Option<&[String]>,
+) -> Result<Axes<'a, DB>, DrawingAreaErrorKind<DB::ErrorType>> {
+    root.fill(&WHITE)?;
+    let (top, bottom) = root.split_vertically(40);
+    top.draw(&Text::new(
+        title.clone(),
+        (10, 4),
+        ("sans-serif", 18).into_font(),
+    ))?;
+    let grey = ("sans-serif", 12).into_font().color(&RGBColor(70, 70, 70));
+    top.draw(&Text::new(caption.clone(), (10, 24), grey))?;
+    let mut chart = ChartBuilder::on(&bottom)
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(70)
+        .build_cartesian_2d(x0..x1, y0..y1)?;
+    let tick = |x: &f64| match x_ticks {
+        // Categorical axis: label integer positions 1..=n with the given names.
+        Some(names) => {
+            let i = x.round();
+            if (x - i).abs() < 1e-6 && i >= 1.0 && (i as usize) <= names.len() {
+                names[i as usize - 1].clone()
+            } else {
+                String::new()
+            }
+        }
+        None => format!("{x}"),
+    };
+    let mut mesh = chart.configure_mesh();
+    mesh.x_desc(x_label.clone())
+        .y_desc(y_label.clone())
+        .label_style(("sans-serif", 12))
+        .x_label_formatter(&tick);
+    if let Some(names) = x_ticks {
+        mesh.x_labels(names.len() * 2 + 1);
+    }
+    mesh.draw()?;
+    Ok(chart)
+}
+
 impl Figure for LineChart {
     fn size(&self) -> (u32, u32) {
         (1000, 620)
     }
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
-        root.fill(&WHITE)?;
-        let ((x0, x1), (y0, y1)) =
-            bounds(self.series.iter().flat_map(|s| s.points.iter().copied()));
-        let (top, bottom) = root.split_vertically(40);
-        top.draw(&Text::new(
-            self.title.clone(),
-            (10, 4),
-            ("sans-serif", 18).into_font(),
-        ))?;
-        top.draw(&Text::new(
-            self.caption.clone(),
-            (10, 24),
-            ("sans-serif", 12).into_font().color(&RGBColor(70, 70, 70)),
-        ))?;
-        let mut chart = ChartBuilder::on(&bottom)
-            .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(70)
-            .build_cartesian_2d(x0..x1, y0..y1)?;
-        chart
-            .configure_mesh()
-            .x_desc(self.x_label.clone())
-            .y_desc(self.y_label.clone())
-            .label_style(("sans-serif", 12))
-            .draw()?;
+        let bounds = bounds(self.series.iter().flat_map(|s| s.points.iter().copied()));
+        let labels = [&self.title, &self.caption, &self.x_label, &self.y_label];
+        let mut chart = axes(root, labels, bounds, self.x_ticks.as_deref())?;
         for s in &self.series {
             let color = series_color(s.color);
             let style = if s.dashed {
@@ -146,34 +177,17 @@ impl Figure for Scatter {
     }
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
-        root.fill(&WHITE)?;
-        let ((x0, x1), (y0, y1)) = bounds(
+        let bounds = bounds(
             self.points
                 .iter()
                 .flat_map(|p| [(p.1 - p.3, p.2 - p.4), (p.1 + p.3, p.2 + p.4)]),
         );
-        let (top, bottom) = root.split_vertically(40);
-        top.draw(&Text::new(
-            self.title.clone(),
-            (10, 4),
-            ("sans-serif", 18).into_font(),
-        ))?;
-        top.draw(&Text::new(
-            self.caption.clone(),
-            (10, 24),
-            ("sans-serif", 12).into_font().color(&RGBColor(70, 70, 70)),
-        ))?;
-        let mut chart = ChartBuilder::on(&bottom)
-            .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(70)
-            .build_cartesian_2d(x0..x1, y0..y1)?;
-        chart
-            .configure_mesh()
-            .x_desc(self.x_label.clone())
-            .y_desc(self.y_label.clone())
-            .label_style(("sans-serif", 12))
-            .draw()?;
+        let mut chart = axes(
+            root,
+            [&self.title, &self.caption, &self.x_label, &self.y_label],
+            bounds,
+            None,
+        )?;
         for (i, (label, x, y, ex, ey)) in self.points.iter().enumerate() {
             let c = series_color(i);
             if *ex > 0.0 {
