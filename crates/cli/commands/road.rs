@@ -1,12 +1,467 @@
-//! `ridesim road` (not implemented yet).
+//! `ridesim road`: generate ISO 8608 two-track road profiles (CSV or ASAM OpenCRG) and analyse
+//! profiles (estimated class, Gd(n0), waviness, RMS, IRI, left/right coherence, PSD plot).
+//! [`RoadOptions`] and [`spec_from_options`] are shared with `ridesim drive` and `compare`.
 
-use clap::Args;
+use crate::inputs::read_text;
+use crate::plot::psd::PsdFigure;
+use anyhow::{Context, Result, bail};
+use clap::{Args, Subcommand, ValueEnum};
+use ridesim_road::{
+    AmplitudeMode, AnalysisOptions, CoherenceModel, CrgFormat, Iso8608Class, ProfileAnalysis,
+    RoadSpec, TwoTrackProfile, analyze, generate,
+};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// Road options shared by `road generate`, `drive` and `compare` (flatten them with
+/// `#[command(flatten)]`). Flags: `--road`, `--class`, `--gd-n0-m3`, `--waviness`,
+/// `--length-m`, `--dx-m`, `--seed`, `--coherence`, `--amplitudes`, `--n-min-cycles-per-m`,
+/// `--n-max-cycles-per-m`, `--enveloping-length-m`. Flags override the road file's fields.
+#[derive(Args, Debug, Clone, Default)]
+pub struct RoadOptions {
+    /// Road specification JSON file (see roads/README.md).
+    #[arg(long, conflicts_with_all = ["class", "gd_n0_m3"])]
+    pub road: Option<PathBuf>,
+    /// ISO 8608 class A..H (class geometric mean Gd(n0), w = 2); default C when no road is given.
+    #[arg(long, conflicts_with = "gd_n0_m3")]
+    pub class: Option<Iso8608Class>,
+    /// Degree of roughness Gd(n0) at n0 = 0.1 cycles/m, m³ (instead of --class).
+    #[arg(long, allow_negative_numbers = true)]
+    pub gd_n0_m3: Option<f64>,
+    /// Waviness w, the PSD slope exponent (default 2).
+    #[arg(long, allow_negative_numbers = true)]
+    pub waviness: Option<f64>,
+    /// Road length, m (default: the road file's, else 2000; `drive` and `compare` choose their own).
+    #[arg(long, allow_negative_numbers = true)]
+    pub length_m: Option<f64>,
+    /// Profile sample spacing, m (default 0.05).
+    #[arg(long, allow_negative_numbers = true)]
+    pub dx_m: Option<f64>,
+    /// Seed of the road realisation, an integer 0..=2^64-1 (default 1).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Left/right coherence model: isotropic (default), ammon, full, independent.
+    #[arg(long)]
+    pub coherence: Option<CoherenceModel>,
+    /// Fourier amplitudes: rayleigh (Gaussian, default) or deterministic (exact variance).
+    #[arg(long)]
+    pub amplitudes: Option<AmplitudeMode>,
+    /// Lower edge of the generated band, cycles/m (default 0.011, the ISO band).
+    #[arg(long, allow_negative_numbers = true)]
+    pub n_min_cycles_per_m: Option<f64>,
+    /// Upper edge of the generated band, cycles/m (default 2.83, the ISO band).
+    #[arg(long, allow_negative_numbers = true)]
+    pub n_max_cycles_per_m: Option<f64>,
+    /// Tire enveloping: moving average over this contact length, m (default off).
+    #[arg(long, allow_negative_numbers = true)]
+    pub enveloping_length_m: Option<f64>,
+}
+
+impl RoadOptions {
+    /// Whether the options name a road at all (a file, a class or a Gd(n0)).
+    pub fn names_a_road(&self) -> bool {
+        self.road.is_some() || self.class.is_some() || self.gd_n0_m3.is_some()
+    }
+}
+
+/// The validated road specification selected by the options: the road file or the class preset
+/// (class C when neither a file, a class nor a Gd(n0) is given), with every given flag applied.
+/// When `--length-m` is absent the length is the file's (or 2000 m): callers that need another
+/// length set `spec.length_m` and call `spec.validate()` again.
+///
+/// # Errors
+/// Unreadable or invalid road file; any invalid value (one line naming the field, value and unit).
+pub fn spec_from_options(opts: &RoadOptions) -> Result<RoadSpec> {
+    let mut spec = match &opts.road {
+        Some(p) => RoadSpec::from_json(&read_text(p)?, &format!("road file {}", p.display()))?,
+        None => RoadSpec::class_preset(opts.class.unwrap_or(Iso8608Class::C)),
+    };
+    if let Some(g) = opts.gd_n0_m3 {
+        spec.class = None;
+        spec.gd_n0_m3 = Some(g);
+    }
+    if let Some(w) = opts.waviness {
+        spec.waviness = w;
+    }
+    if let Some(l) = opts.length_m {
+        spec.length_m = l;
+    }
+    if let Some(dx) = opts.dx_m {
+        spec.dx_m = dx;
+    }
+    if let Some(seed) = opts.seed {
+        spec.seed = seed;
+    }
+    if let Some(c) = opts.coherence {
+        spec.coherence = c;
+    }
+    if let Some(a) = opts.amplitudes {
+        spec.amplitudes = a;
+    }
+    if let Some(n) = opts.n_min_cycles_per_m {
+        spec.n_min_cycles_per_m = n;
+    }
+    if let Some(n) = opts.n_max_cycles_per_m {
+        spec.n_max_cycles_per_m = n;
+    }
+    if let Some(b) = opts.enveloping_length_m {
+        spec.enveloping_length_m = Some(b);
+    }
+    spec.validate()?;
+    Ok(spec)
+}
+
+/// The default track width for the coherence: the paper vehicle's mean track, m.
+pub fn default_track_m() -> f64 {
+    let v = ridesim_model::paper_vehicle();
+    0.5 * (v.front_track_m + v.rear_track_m)
+}
 
 /// Arguments of `ridesim road`.
 #[derive(Args, Debug)]
-pub struct RoadArgs {}
+pub struct RoadArgs {
+    #[command(subcommand)]
+    command: RoadCommand,
+}
+
+#[derive(Subcommand, Debug)]
+enum RoadCommand {
+    /// Generate a two-track ISO 8608 road profile (CSV `s_m,left_m,right_m` or OpenCRG `.crg`).
+    Generate(GenerateArgs),
+    /// Analyse a profile CSV: class, Gd(n0), waviness, RMS, IRI, coherence by octave band.
+    Analyze(AnalyzeArgs),
+}
+
+/// Output file format of `road generate`.
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
+pub enum ProfileFormat {
+    /// CSV with columns s_m,left_m,right_m (full f64 precision).
+    Csv,
+    /// ASAM OpenCRG, LRFI text (0.1 µm resolution).
+    Crg,
+    /// ASAM OpenCRG, KRBI binary (f32).
+    CrgBinary,
+}
+
+/// Arguments of `ridesim road generate`.
+#[derive(Args, Debug)]
+pub struct GenerateArgs {
+    /// The road (file or class) and overrides.
+    #[command(flatten)]
+    pub road: RoadOptions,
+    /// Distance between the left and right wheel paths B, m (the coherence model's track; default
+    /// the paper vehicle's mean track 1.535 m).
+    #[arg(long, allow_negative_numbers = true)]
+    pub track_m: Option<f64>,
+    /// Output file (.csv or .crg).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Output format (default from the extension: .csv → csv, .crg → crg).
+    #[arg(long, value_enum)]
+    pub format: Option<ProfileFormat>,
+}
+
+/// Output format of `road analyze`.
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
+pub enum AnalyzeFormat {
+    /// Readable report.
+    Table,
+    /// JSON object (without the PSD arrays).
+    Json,
+}
+
+/// Arguments of `ridesim road analyze`.
+#[derive(Args, Debug)]
+pub struct AnalyzeArgs {
+    /// Profile CSV with columns s_m,left_m,right_m (uniform spacing).
+    pub file: PathBuf,
+    /// Draw the estimated PSD against the ISO 8608 class bands to this .svg or .png file.
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+    /// Track width B for the reference coherence column, m (default 1.535).
+    #[arg(long, allow_negative_numbers = true)]
+    pub track_m: Option<f64>,
+    /// Coherence model of the reference column (default isotropic).
+    #[arg(long, default_value_t = CoherenceModel::Isotropic)]
+    pub coherence: CoherenceModel,
+    /// Welch segment length, samples (default 4096).
+    #[arg(long, default_value_t = ridesim_road::DEFAULT_SEGMENT_SAMPLES)]
+    pub segment_samples: usize,
+    /// Lower edge of the fit band, cycles/m (default 0.011).
+    #[arg(long, allow_negative_numbers = true, default_value_t = ridesim_road::ISO_N_MIN_CYCLES_PER_M)]
+    pub n_min_cycles_per_m: f64,
+    /// Upper edge of the fit band, cycles/m (default 2.83).
+    #[arg(long, allow_negative_numbers = true, default_value_t = ridesim_road::ISO_N_MAX_CYCLES_PER_M)]
+    pub n_max_cycles_per_m: f64,
+    /// Output format.
+    #[arg(long, value_enum, default_value_t = AnalyzeFormat::Table)]
+    pub format: AnalyzeFormat,
+}
 
 /// Runs the command.
-pub fn run(_args: RoadArgs) -> anyhow::Result<()> {
-    anyhow::bail!("`ridesim road` is not implemented yet")
+pub fn run(args: RoadArgs) -> Result<()> {
+    match args.command {
+        RoadCommand::Generate(a) => run_generate(a),
+        RoadCommand::Analyze(a) => run_analyze(a),
+    }
+}
+
+fn track_or_default(track_m: Option<f64>) -> Result<f64> {
+    let b = track_m.unwrap_or_else(default_track_m);
+    if !(b.is_finite() && b > 0.0) {
+        bail!("track_m must be > 0 m, got {b} m");
+    }
+    Ok(b)
+}
+
+fn format_of(path: &Path, format: Option<ProfileFormat>) -> Result<ProfileFormat> {
+    if let Some(f) = format {
+        return Ok(f);
+    }
+    match path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
+        .as_deref()
+    {
+        Some("csv") => Ok(ProfileFormat::Csv),
+        Some("crg") => Ok(ProfileFormat::Crg),
+        _ => bail!(
+            "cannot tell the format of {} from its extension: use .csv or .crg, or --format csv|crg|crg-binary",
+            path.display()
+        ),
+    }
+}
+
+/// One-line description of a spec (used in summaries and OpenCRG comments).
+pub fn describe(spec: &RoadSpec) -> String {
+    let rough = match spec.class {
+        Some(c) => format!(
+            "ISO 8608 class {c} (Gd(n0) = {:.0}e-6 m3",
+            c.gd_n0_m3() * 1e6
+        ),
+        None => format!("Gd(n0) = {:.4e} m3 (", spec.effective_gd_n0_m3()),
+    };
+    let sep = if spec.class.is_some() { ", " } else { "" };
+    format!(
+        "{rough}{sep}w = {}), band {}-{} cycles/m",
+        spec.waviness, spec.n_min_cycles_per_m, spec.n_max_cycles_per_m
+    )
+}
+
+fn run_generate(args: GenerateArgs) -> Result<()> {
+    if !args.road.names_a_road() {
+        bail!("road generate needs --road FILE, --class A..H or --gd-n0-m3 VALUE");
+    }
+    let format = format_of(&args.out, args.format)?;
+    let track_m = track_or_default(args.track_m)?;
+    let spec = spec_from_options(&args.road)?;
+    let profile = generate(&spec, track_m)?;
+    let bytes = match format {
+        ProfileFormat::Csv => profile.to_csv().into_bytes(),
+        ProfileFormat::Crg | ProfileFormat::CrgBinary => {
+            let comment = vec![
+                format!("ridesim {} road generate", env!("CARGO_PKG_VERSION")),
+                describe(&spec),
+                format!(
+                    "length {} m, dx {} m, seed {}, {} amplitudes",
+                    spec.length_m, spec.dx_m, spec.seed, spec.amplitudes
+                ),
+                format!(
+                    "left/right coherence {} for B = {track_m} m",
+                    spec.coherence
+                ),
+                match spec.enveloping_length_m {
+                    Some(b) => format!("tire enveloping: moving average over {b} m"),
+                    None => "no tire enveloping".into(),
+                },
+                format!(
+                    "long section 1 = right wheel path (v = -{}), 2 = left (v = +{})",
+                    track_m / 2.0,
+                    track_m / 2.0
+                ),
+            ];
+            let f = if format == ProfileFormat::Crg {
+                CrgFormat::Text
+            } else {
+                CrgFormat::Binary
+            };
+            profile.to_opencrg(track_m, f, &comment)?
+        }
+    };
+    crate::io::write_atomic(&args.out, &bytes)?;
+    let rms = |z: &[f64]| (z.iter().map(|v| v * v).sum::<f64>() / z.len() as f64).sqrt();
+    println!(
+        "wrote {}: {}, {} samples over {} m at dx {} m, seed {}, {} coherence (B = {track_m} m), {} amplitudes; RMS left {:.2} mm, right {:.2} mm (target {:.2} mm in the band)",
+        args.out.display(),
+        describe(&spec),
+        profile.len(),
+        profile.length_m(),
+        spec.dx_m,
+        spec.seed,
+        spec.coherence,
+        spec.amplitudes,
+        rms(&profile.left_m) * 1e3,
+        rms(&profile.right_m) * 1e3,
+        spec.band_variance_m2().sqrt() * 1e3,
+    );
+    Ok(())
+}
+
+fn run_analyze(args: AnalyzeArgs) -> Result<()> {
+    let track_m = track_or_default(args.track_m)?;
+    let what = format!("profile {}", args.file.display());
+    let text = read_text(&args.file)?;
+    let profile = TwoTrackProfile::from_csv(&text, &what)?;
+    let options = AnalysisOptions {
+        segment_samples: args.segment_samples,
+        n_min_cycles_per_m: args.n_min_cycles_per_m,
+        n_max_cycles_per_m: args.n_max_cycles_per_m,
+    };
+    let a = analyze(&profile, &options).with_context(|| what.clone())?;
+    if let Some(path) = &args.plot {
+        let fig = PsdFigure::new(&a, &args.file.display().to_string());
+        crate::plot::save(path, &fig)?;
+        eprintln!("ridesim: wrote PSD plot {}", path.display());
+    }
+    match args.format {
+        AnalyzeFormat::Table => print!("{}", table(&a, &args, track_m, &profile)),
+        AnalyzeFormat::Json => {
+            let mut v = serde_json::to_value(&a)?;
+            if let Some(o) = v.as_object_mut() {
+                o.remove("psd");
+                o.insert("samples".into(), profile.len().into());
+                o.insert("welch_segments".into(), a.psd.segments.into());
+                o.insert(
+                    "welch_bin_cycles_per_m".into(),
+                    a.psd.dn_cycles_per_m.into(),
+                );
+                let reference: Vec<f64> = a
+                    .coherence
+                    .iter()
+                    .map(|b| reference_coherency(&a, &args, track_m, b.centre_cycles_per_m))
+                    .collect();
+                o.insert(
+                    "reference_coherence_model".into(),
+                    args.coherence.key().into(),
+                );
+                o.insert("reference_track_m".into(), track_m.into());
+                o.insert("reference_coherency".into(), reference.into());
+            }
+            println!("{}", serde_json::to_string_pretty(&v)?);
+        }
+    }
+    Ok(())
+}
+
+/// The reference model's γ averaged over the band's bins with ISO weights n^-2 (what the band
+/// estimate converges to on a road generated with that model).
+fn reference_coherency(a: &ProfileAnalysis, args: &AnalyzeArgs, track_m: f64, centre: f64) -> f64 {
+    ridesim_road::expected_band_coherency(
+        args.coherence,
+        track_m,
+        Some(a.class),
+        2.0,
+        &a.psd.n_cycles_per_m,
+        centre,
+    )
+}
+
+fn e6(v: f64) -> String {
+    format!("{:.1}e-6", v * 1e6)
+}
+
+fn table(a: &ProfileAnalysis, args: &AnalyzeArgs, track_m: f64, p: &TwoTrackProfile) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "Road profile {}: {} m at dx {} m ({} samples per track)",
+        args.file.display(),
+        a.length_m,
+        a.dx_m,
+        p.len()
+    );
+    let _ = writeln!(
+        s,
+        "Welch PSD: Hann, {} segments of {:.1} m (bin {:.5} cycles/m), 50 % overlap; fit band {:.4}-{:.3} cycles/m",
+        a.psd.segments,
+        1.0 / a.psd.dn_cycles_per_m,
+        a.psd.dn_cycles_per_m,
+        a.fit_n_min_cycles_per_m,
+        a.fit_n_max_cycles_per_m
+    );
+    let c = a.class;
+    let bounds = format!(
+        "{}-{}",
+        c.lower_bound_gd_n0_m3().map_or("0".into(), e6),
+        c.upper_bound_gd_n0_m3().map_or("inf".into(), e6)
+    );
+    let _ = writeln!(
+        s,
+        "Estimated ISO 8608 class: {c}  (Gd(n0) = {} m3 with w = 2; class {c} mean {} m3, range {bounds} m3)",
+        e6(a.gd_n0_m3),
+        e6(c.gd_n0_m3())
+    );
+    let _ = writeln!(s);
+    let _ = writeln!(s, "  {:<28} {:>14} {:>14}", "", "left", "right");
+    let row = |s: &mut String, name: &str, l: String, r: String| {
+        let _ = writeln!(s, "  {name:<28} {l:>14} {r:>14}");
+    };
+    let (l, r) = (&a.left, &a.right);
+    row(&mut s, "Gd(n0), w = 2 [m3]", e6(l.gd_n0_m3), e6(r.gd_n0_m3));
+    row(&mut s, "class", l.class.to_string(), r.class.to_string());
+    row(
+        &mut s,
+        "free fit: waviness w",
+        format!("{:.3}", l.free_waviness),
+        format!("{:.3}", r.free_waviness),
+    );
+    row(
+        &mut s,
+        "free fit: Gd(n0) [m3]",
+        e6(l.free_gd_n0_m3),
+        e6(r.free_gd_n0_m3),
+    );
+    row(
+        &mut s,
+        "RMS in the fit band [mm]",
+        format!("{:.3}", l.band_rms_m * 1e3),
+        format!("{:.3}", r.band_rms_m * 1e3),
+    );
+    let iri = |v: Option<f64>| v.map_or("n/a".to_string(), |x| format!("{x:.2}"));
+    row(
+        &mut s,
+        "IRI [m/km]",
+        iri(a.iri_left_m_per_km),
+        iri(a.iri_right_m_per_km),
+    );
+    row(
+        &mut s,
+        "IRI expected for Gd(n0)",
+        format!("{:.2}", ridesim_road::iri_expected_m_per_km(l.gd_n0_m3)),
+        format!("{:.2}", ridesim_road::iri_expected_m_per_km(r.gd_n0_m3)),
+    );
+    let _ = writeln!(s);
+    let _ = writeln!(
+        s,
+        "Left/right coherence by octave band (reference: {} model for B = {track_m} m, class {c}, averaged over the band):",
+        args.coherence
+    );
+    let _ = writeln!(
+        s,
+        "  {:>14} {:>6} {:>10} {:>10} {:>12}",
+        "n [cycles/m]", "bins", "coherency", "gamma^2", "reference"
+    );
+    for b in &a.coherence {
+        let _ = writeln!(
+            s,
+            "  {:>14.4} {:>6} {:>10.3} {:>10.3} {:>12.3}",
+            b.centre_cycles_per_m,
+            b.bins,
+            b.coherency,
+            b.squared_coherence,
+            reference_coherency(a, args, track_m, b.centre_cycles_per_m)
+        );
+    }
+    s
 }

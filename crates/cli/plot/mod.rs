@@ -5,6 +5,7 @@
 
 pub mod chart;
 pub mod heatmap;
+pub mod psd;
 
 use anyhow::{Context, Result, bail};
 use plotters::coord::Shift;

@@ -1,1 +1,58 @@
-//! ridesim-road (in progress).
+//! ridesim-road: ISO 8608 road profiles with two correlated wheel paths and the four wheel
+//! inputs of a car driving them.
+//!
+//! - **Target.** The one-sided displacement PSD `Gd(n) = Gd(n0)·(n/n0)^−w`, n in cycles/m,
+//!   n0 = 0.1 cycles/m, inside a band [n_min, n_max] (default the ISO classification band
+//!   0.011–2.83 cycles/m). Classes A–H use the class **geometric means**
+//!   `Gd(n0) = 16e-6·4^(k−1) m³` (A = 16e-6 m³; not Gd(Ω0) = 1e-6 m³ at 1 rad/m).
+//! - **Generator.** One inverse real FFT of random coefficients per track on a record of
+//!   M ≥ max(samples, 32/(n_min·Δx)) points, so the used part never wraps: Rayleigh (complex
+//!   Gaussian, exactly Gaussian field) or deterministic amplitudes (exact variance). Seeded
+//!   Xoshiro256++; same spec and seed give the same profile.
+//! - **Two tracks.** `Z_R = γ·Z_L + √(1 − γ²)·Z_I` per line, which realises the coherency γ(n)
+//!   of the chosen [`CoherenceModel`] (isotropic `ΩB·K1(ΩB)` by default).
+//! - **Four wheels.** [`WheelInputs`] streams `Corners<WheelInput>` at the solver's time step,
+//!   the rear axle reading the same profile a wheelbase behind.
+//! - **Analysis.** Welch PSD, ISO class and waviness fits, coherency by octave band and the IRI
+//!   (golden car) of a profile ([`analyze`]).
+//!
+//! See docs/roads.md for the conventions, sources and what the tests check.
+//!
+//! ```
+//! use ridesim_road::{Iso8608Class, RoadSpec, WheelInputs, generate};
+//! let mut spec = RoadSpec::class_preset(Iso8608Class::C);
+//! spec.length_m = 200.0;
+//! spec.seed = 42;
+//! let profile = generate(&spec, 1.5)?;
+//! let inputs = WheelInputs::new(&profile, 2.6, 20.0, 0.001, 5000, 0.0)?;
+//! let rms = (inputs.map(|c| c.0[0].z_m.powi(2)).sum::<f64>() / 5001.0).sqrt();
+//! assert!(rms > 1e-3 && rms < 0.1);
+//! # Ok::<(), ridesim_road::RoadError>(())
+//! ```
+
+#![deny(missing_docs)]
+#![warn(clippy::undocumented_unsafe_blocks)]
+
+mod analysis;
+mod class;
+mod coherence;
+mod crg;
+mod error;
+mod generate;
+mod profile;
+mod spec;
+mod wheels;
+
+pub use analysis::{
+    AnalysisOptions, CoherenceBand, DEFAULT_SEGMENT_SAMPLES, EDGE_BINS, ProfileAnalysis, Psd,
+    TrackFit, analyze, coherence_bands, expected_band_coherency, fit_track, iri_expected_m_per_km,
+    iri_m_per_km, kurtosis, welch,
+};
+pub use class::{ISO_N_MAX_CYCLES_PER_M, ISO_N_MIN_CYCLES_PER_M, Iso8608Class, N0_CYCLES_PER_M};
+pub use coherence::{AmmonParameters, CoherenceModel, x_k1};
+pub use crg::CrgFormat;
+pub use error::{RoadError, RoadResult};
+pub use generate::{MIN_CYCLES_OF_N_MIN, enveloping_transfer, fast_fft_len, generate, record_len};
+pub use profile::TwoTrackProfile;
+pub use spec::{AmplitudeMode, MAX_SAMPLES, RoadSpec};
+pub use wheels::{WheelInputs, drive_length_m};
