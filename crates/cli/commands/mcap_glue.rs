@@ -145,7 +145,13 @@ pub struct McapObserver {
     observed: u64,
     /// Whether observe() has asked the drive to stop (Ctrl-C).
     stopped: bool,
-    settings_extra: BTreeMap<String, String>,
+    pending: Pending,
+}
+
+/// Metadata records and attachments written at the end.
+struct Pending {
+    metadata: Vec<(&'static str, BTreeMap<String, String>)>,
+    attachments: Vec<(&'static str, Vec<u8>)>,
 }
 
 fn log_time_ns(sample: &StepSample) -> u64 {
@@ -264,7 +270,7 @@ pub fn start(args: &RecordArgs, ctx: &DriveContext) -> Result<Option<McapObserve
     }
     .decimated(SCENE_ROAD_DX_M);
     let options = RecorderOptions::new().byte_limit(args.mcap_max_bytes);
-    let mut file = FileRecorder::create(path, args.force, &options, geometry(ctx.model), road)?;
+    let file = FileRecorder::create(path, args.force, &options, geometry(ctx.model), road)?;
     if let Ok(mut v) = IN_PROGRESS.lock() {
         v.push(file.temp_path().to_owned());
     }
@@ -293,21 +299,15 @@ pub fn start(args: &RecordArgs, ctx: &DriveContext) -> Result<Option<McapObserve
     .map(|(k, v)| (k.to_string(), v))
     .collect();
     let vehicle_json = serde_json::to_vec_pretty(ctx.vehicle).context("encoding the vehicle")?;
-    let rec = file.recorder();
-    rec.write_metadata("settings", &ctx.settings)?;
-    rec.write_metadata("recording", &recording)?;
-    rec.attach(
-        BASE_TIME_NS,
-        "vehicle.json",
-        "application/json",
-        &vehicle_json,
-    )?;
-    rec.attach(
-        BASE_TIME_NS,
-        "road.json",
-        "application/json",
-        ctx.road_json.as_bytes(),
-    )?;
+    // Metadata and attachments close the current chunk, so they are written by `finish`, after
+    // the messages: one chunk sequence, no empty chunk at the start.
+    let pending = Pending {
+        metadata: vec![("settings", ctx.settings.clone()), ("recording", recording)],
+        attachments: vec![
+            ("vehicle.json", vehicle_json),
+            ("road.json", ctx.road_json.as_bytes().to_vec()),
+        ],
+    };
     Ok(Some(McapObserver {
         file,
         wk: WkFilter::new(ctx.dt_s),
@@ -316,7 +316,7 @@ pub fn start(args: &RecordArgs, ctx: &DriveContext) -> Result<Option<McapObserve
         cg_start_x_m: ctx.rear_axle_start_m - rear_x_m,
         observed: 0,
         stopped: false,
-        settings_extra: BTreeMap::new(),
+        pending,
     }))
 }
 
@@ -330,16 +330,22 @@ pub fn finish(obs: McapObserver, summary: &BTreeMap<String, String>) -> Result<(
         mut file,
         observed,
         stopped,
-        mut settings_extra,
+        pending,
         ..
     } = obs;
     let temp = file.temp_path().to_owned();
-    settings_extra.insert("steps_recorded".into(), observed.to_string());
-    settings_extra.insert("interrupted".into(), stopped.to_string());
     let mut meta = summary.clone();
-    meta.extend(settings_extra);
+    meta.insert("steps_recorded".into(), observed.to_string());
+    meta.insert("interrupted".into(), stopped.to_string());
     let result = (|| -> Result<ridesim_record::RecordStats> {
-        file.recorder().write_metadata("summary", &meta)?;
+        let rec = file.recorder();
+        for (name, m) in &pending.metadata {
+            rec.write_metadata(name, m)?;
+        }
+        rec.write_metadata("summary", &meta)?;
+        for (name, data) in &pending.attachments {
+            rec.attach(BASE_TIME_NS, name, "application/json", data)?;
+        }
         Ok(file.finish()?)
     })();
     if let Ok(mut v) = IN_PROGRESS.lock() {

@@ -6,9 +6,9 @@ use std::path::PathBuf;
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum RecordError {
-    /// The MCAP writer failed (I/O error, disk full, ...).
-    #[error("MCAP write failed: {0}")]
-    Mcap(#[from] mcap::McapError),
+    /// The MCAP writer failed (I/O error, disk full, ...). The message includes the cause.
+    #[error("MCAP write failed: {}", chain(.0))]
+    Mcap(mcap::McapError),
     /// A file-system operation on the output failed.
     #[error("{what} {}: {source}", path.display())]
     Io {
@@ -56,3 +56,24 @@ pub enum RecordError {
 
 /// Result alias of the recorder.
 pub type RecordResult<T> = Result<T, RecordError>;
+
+impl From<mcap::McapError> for RecordError {
+    fn from(e: mcap::McapError) -> Self {
+        RecordError::Mcap(e)
+    }
+}
+
+/// An error and its sources, joined by ": " (the MCAP error alone says only "I/O error").
+fn chain(e: &dyn std::error::Error) -> String {
+    let mut s = e.to_string();
+    let mut cur = e.source();
+    while let Some(c) = cur {
+        let msg = c.to_string();
+        if !s.contains(&msg) {
+            s.push_str(": ");
+            s.push_str(&msg);
+        }
+        cur = c.source();
+    }
+    s
+}
