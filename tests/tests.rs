@@ -11,3 +11,7 @@ mod cli_modes;
 mod cli_drive;
 // `ridesim compare`: report, consistency with drive, CRN, serial = parallel.
 mod cli_compare;
+// ridesim-road end to end: four wheel inputs on generated roads, the shipped roads/ files.
+mod road;
+// `ridesim road generate` / `ridesim road analyze` end to end.
+mod cli_road;

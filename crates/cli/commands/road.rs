@@ -24,7 +24,7 @@ pub struct RoadOptions {
     pub road: Option<PathBuf>,
     /// ISO 8608 class A..H (class geometric mean Gd(n0), w = 2); default C when no road is given.
     #[arg(long, conflicts_with = "gd_n0_m3")]
-    pub class: Option<Iso8608Class>,
+    pub class: Option<String>,
     /// Degree of roughness Gd(n0) at n0 = 0.1 cycles/m, m³ (instead of --class).
     #[arg(long, allow_negative_numbers = true)]
     pub gd_n0_m3: Option<f64>,
@@ -38,14 +38,14 @@ pub struct RoadOptions {
     #[arg(long, allow_negative_numbers = true)]
     pub dx_m: Option<f64>,
     /// Seed of the road realisation, an integer 0..=2^64-1 (default 1).
-    #[arg(long)]
-    pub seed: Option<u64>,
+    #[arg(long, allow_negative_numbers = true)]
+    pub seed: Option<String>,
     /// Left/right coherence model: isotropic (default), ammon, full, independent.
     #[arg(long)]
-    pub coherence: Option<CoherenceModel>,
+    pub coherence: Option<String>,
     /// Fourier amplitudes: rayleigh (Gaussian, default) or deterministic (exact variance).
     #[arg(long)]
-    pub amplitudes: Option<AmplitudeMode>,
+    pub amplitudes: Option<String>,
     /// Lower edge of the generated band, cycles/m (default 0.011, the ISO band).
     #[arg(long, allow_negative_numbers = true)]
     pub n_min_cycles_per_m: Option<f64>,
@@ -74,7 +74,13 @@ impl RoadOptions {
 pub fn spec_from_options(opts: &RoadOptions) -> Result<RoadSpec> {
     let mut spec = match &opts.road {
         Some(p) => RoadSpec::from_json(&read_text(p)?, &format!("road file {}", p.display()))?,
-        None => RoadSpec::class_preset(opts.class.unwrap_or(Iso8608Class::C)),
+        None => {
+            let class = match &opts.class {
+                Some(c) => c.parse::<Iso8608Class>()?,
+                None => Iso8608Class::C,
+            };
+            RoadSpec::class_preset(class)
+        }
     };
     if let Some(g) = opts.gd_n0_m3 {
         spec.class = None;
@@ -89,14 +95,14 @@ pub fn spec_from_options(opts: &RoadOptions) -> Result<RoadSpec> {
     if let Some(dx) = opts.dx_m {
         spec.dx_m = dx;
     }
-    if let Some(seed) = opts.seed {
-        spec.seed = seed;
+    if let Some(seed) = &opts.seed {
+        spec.seed = parse_seed(seed)?;
     }
-    if let Some(c) = opts.coherence {
-        spec.coherence = c;
+    if let Some(c) = &opts.coherence {
+        spec.coherence = c.parse::<CoherenceModel>()?;
     }
-    if let Some(a) = opts.amplitudes {
-        spec.amplitudes = a;
+    if let Some(a) = &opts.amplitudes {
+        spec.amplitudes = a.parse::<AmplitudeMode>()?;
     }
     if let Some(n) = opts.n_min_cycles_per_m {
         spec.n_min_cycles_per_m = n;
@@ -109,6 +115,16 @@ pub fn spec_from_options(opts: &RoadOptions) -> Result<RoadSpec> {
     }
     spec.validate()?;
     Ok(spec)
+}
+
+/// Parses `--seed` (an integer 0..=2^64-1), with a one-line error naming the flag.
+///
+/// # Errors
+/// Anything but a non-negative integer that fits in 64 bits.
+pub fn parse_seed(text: &str) -> Result<u64> {
+    text.trim().parse::<u64>().map_err(|_| {
+        anyhow::anyhow!("--seed must be an integer 0..=18446744073709551615, got `{text}`")
+    })
 }
 
 /// The default track width for the coherence: the paper vehicle's mean track, m.
