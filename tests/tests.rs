@@ -15,3 +15,5 @@ mod cli_compare;
 mod road;
 // `ridesim road generate` / `ridesim road analyze` end to end.
 mod cli_road;
+// `ridesim drive --mcap` and `ridesim inspect` end to end (MCAP recorder).
+mod cli_mcap;

@@ -33,10 +33,20 @@ pub struct RecordArgs {
     #[arg(long, value_name = "FILE")]
     pub mcap: Option<PathBuf>,
     /// Rate of the signal topics /body and /wheel/*, Hz [default: the simulation rate 1/dt].
-    #[arg(long, value_name = "HZ", requires = "mcap")]
+    #[arg(
+        long,
+        value_name = "HZ",
+        requires = "mcap",
+        allow_negative_numbers = true
+    )]
     pub record_rate_hz: Option<f64>,
     /// Rate of the 3D topics /tf and /scene, Hz [default: 60, or the simulation rate if lower].
-    #[arg(long, value_name = "HZ", requires = "mcap")]
+    #[arg(
+        long,
+        value_name = "HZ",
+        requires = "mcap",
+        allow_negative_numbers = true
+    )]
     pub scene_rate_hz: Option<f64>,
     /// Overwrite an existing MCAP file.
     #[arg(long, requires = "mcap")]

@@ -1,0 +1,237 @@
+//! `ridesim drive --mcap` and `ridesim inspect` end to end (issue 5): a complete, indexed,
+//! deterministic file; the recorder's rates; bad input (existing file, rates, unwritable folder,
+//! full disk) with exit 2 and no partial file; Ctrl-C leaves a complete file of what was
+//! simulated; `inspect` rejects a corrupt file.
+
+use crate::util::{assert_bad_input, ridesim, scratch};
+use std::collections::BTreeMap;
+use std::path::Path;
+
+const DRIVE: [&str; 7] = [
+    "drive",
+    "--class",
+    "C",
+    "--speed-kmh",
+    "72",
+    "--length-m",
+    "200",
+];
+
+fn drive_mcap(path: &Path, extra: &[&str]) -> crate::util::Run {
+    let mut args: Vec<&str> = DRIVE.to_vec();
+    args.extend_from_slice(&["--mcap", path.to_str().unwrap()]);
+    args.extend_from_slice(extra);
+    ridesim(&args)
+}
+
+/// Messages per topic and metadata of a file, read with the mcap crate (chunk CRCs checked).
+fn read(
+    path: &Path,
+) -> (
+    BTreeMap<String, u64>,
+    BTreeMap<String, BTreeMap<String, String>>,
+) {
+    let bytes = std::fs::read(path).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().expect("indexed file");
+    assert!(!summary.chunk_indexes.is_empty());
+    let mut counts = BTreeMap::new();
+    let opts = mcap::read::Options::ValidateChunkCrcs.into();
+    for m in mcap::MessageStream::new_with_options(&bytes, opts).unwrap() {
+        *counts.entry(m.unwrap().channel.topic.clone()).or_insert(0) += 1;
+    }
+    let mut meta = BTreeMap::new();
+    for mi in &summary.metadata_indexes {
+        let m = mcap::read::metadata(&bytes, mi).unwrap();
+        meta.insert(m.name, m.metadata);
+    }
+    (counts, meta)
+}
+
+fn files_in(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn drive_writes_a_complete_indexed_file_that_inspect_accepts() {
+    let dir = scratch("cli_mcap_complete");
+    let path = dir.join("drive.mcap");
+    let run = drive_mcap(&path, &[]);
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    assert_eq!(files_in(&dir), ["drive.mcap"]);
+    let (counts, meta) = read(&path);
+    // 200 m at 20 m/s = 10 s at 1 kHz: steps 0..=10000.
+    assert_eq!(counts["/body"], 10_001);
+    for w in ["fl", "fr", "rl", "rr"] {
+        assert_eq!(counts[&format!("/wheel/{w}")], 10_001);
+    }
+    assert_eq!(counts["/tf"], 601); // 60 Hz
+    assert!(counts["/scene"] >= 5, "{counts:?}");
+    assert_eq!(
+        meta["settings"].get("speed_kmh").map(String::as_str),
+        Some("72.0")
+    );
+    assert_eq!(meta["summary"]["interrupted"], "false");
+    assert!(meta.contains_key("recording"));
+
+    let run = ridesim(&["inspect", path.to_str().unwrap()]);
+    assert_eq!(run.code, 0, "{}\n{}", run.stdout, run.stderr);
+    assert!(
+        run.stdout.contains("result: OK (0 errors"),
+        "{}",
+        run.stdout
+    );
+    assert!(run.stdout.contains("/wheel/rr"));
+    assert!(run.stdout.contains("world->body"));
+
+    // Same command, same bytes.
+    let again = dir.join("again.mcap");
+    assert_eq!(drive_mcap(&again, &[]).code, 0);
+    assert!(std::fs::read(&path).unwrap() == std::fs::read(&again).unwrap());
+}
+
+#[test]
+fn rates_decimate_the_topics() {
+    let dir = scratch("cli_mcap_rates");
+    let path = dir.join("r.mcap");
+    let run = drive_mcap(&path, &["--record-rate-hz", "100", "--scene-rate-hz", "20"]);
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    let (counts, meta) = read(&path);
+    assert_eq!(counts["/body"], 1001);
+    assert_eq!(counts["/tf"], 201);
+    assert_eq!(meta["recording"]["record_rate_hz"], "100");
+}
+
+#[test]
+fn bad_input_exits_2_and_leaves_no_file() {
+    let dir = scratch("cli_mcap_bad");
+    let path = dir.join("x.mcap");
+    let p = path.to_str().unwrap();
+    for (extra, needles) in [
+        (
+            vec!["--record-rate-hz", "0"],
+            vec!["--record-rate-hz", "0 Hz"],
+        ),
+        (vec!["--record-rate-hz", "-3"], vec!["-3 Hz"]),
+        (
+            vec!["--scene-rate-hz", "5000"],
+            vec!["--scene-rate-hz", "1000 Hz"],
+        ),
+        (vec!["--record-rate-hz", "inf"], vec!["inf Hz"]),
+    ] {
+        let run = drive_mcap(&path, &extra);
+        assert_bad_input(&run, &needles);
+    }
+    assert!(files_in(&dir).is_empty());
+
+    // Unwritable folder.
+    let missing = dir.join("no/such/dir/x.mcap");
+    let run = drive_mcap(&missing, &[]);
+    assert_bad_input(&run, &["cannot create MCAP file", "no/such/dir"]);
+
+    // A folder as the target.
+    let run = drive_mcap(&dir, &[]);
+    assert_bad_input(&run, &["directory"]);
+
+    // Existing file without --force: refused, untouched; with --force: replaced.
+    std::fs::write(&path, b"keep me").unwrap();
+    let run = drive_mcap(&path, &[]);
+    assert_bad_input(&run, &["already exists", "--force", p]);
+    assert_eq!(std::fs::read(&path).unwrap(), b"keep me");
+    let run = drive_mcap(&path, &["--force"]);
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    assert!(read(&path).0["/body"] > 0);
+    assert_eq!(files_in(&dir), ["x.mcap"]);
+
+    // Rate flags need --mcap (clap usage error, exit 2).
+    let mut args: Vec<&str> = DRIVE.to_vec();
+    args.extend_from_slice(&["--record-rate-hz", "100"]);
+    assert_eq!(ridesim(&args).code, 2);
+}
+
+#[test]
+fn full_disk_mid_run_leaves_no_file() {
+    let dir = scratch("cli_mcap_full");
+    let path = dir.join("full.mcap");
+    // The hidden byte limit makes the writer fail like a full disk after 1 MB.
+    let run = drive_mcap(&path, &["--mcap-max-bytes", "1000000"]);
+    assert_bad_input(&run, &["MCAP", "limit"]);
+    assert!(files_in(&dir).is_empty(), "{:?}", files_in(&dir));
+}
+
+#[test]
+fn ctrl_c_finishes_a_complete_file() {
+    let dir = scratch("cli_mcap_ctrlc");
+    let path = dir.join("long.mcap");
+    let child = std::process::Command::new(env!("CARGO_BIN_EXE_ridesim"))
+        .args([
+            "drive",
+            "--class",
+            "C",
+            "--speed-kmh",
+            "72",
+            "--length-m",
+            "200000",
+            "--mcap",
+            path.to_str().unwrap(),
+        ])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Wait until the recording has started (the temporary file exists and grows).
+    let started = std::time::Instant::now();
+    loop {
+        let big = std::fs::read_dir(&dir)
+            .unwrap()
+            .filter_map(Result::ok)
+            .any(|e| e.metadata().map(|m| m.len() > 2_000_000).unwrap_or(false));
+        if big {
+            break;
+        }
+        assert!(started.elapsed().as_secs() < 120, "recording did not start");
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    assert!(!path.exists(), "no file at the target while recording");
+    let status = std::process::Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{stderr}");
+    assert!(stderr.contains("interrupted"), "{stderr}");
+    assert_eq!(files_in(&dir), ["long.mcap"]);
+    let (counts, meta) = read(&path);
+    assert!(counts["/body"] > 1000 && counts["/body"] < 10_000_001);
+    assert_eq!(meta["summary"]["interrupted"], "true");
+    let run = ridesim(&["inspect", path.to_str().unwrap()]);
+    assert_eq!(run.code, 0, "{}", run.stdout);
+}
+
+#[test]
+fn inspect_rejects_corrupt_and_truncated_files() {
+    let dir = scratch("cli_mcap_corrupt");
+    let path = dir.join("ok.mcap");
+    assert_eq!(drive_mcap(&path, &[]).code, 0);
+    let bytes = std::fs::read(&path).unwrap();
+    let mut bad = bytes.clone();
+    let mid = bad.len() / 2;
+    bad[mid] ^= 0xA5;
+    let bad_path = dir.join("bad.mcap");
+    std::fs::write(&bad_path, &bad).unwrap();
+    let run = ridesim(&["inspect", bad_path.to_str().unwrap()]);
+    assert_bad_input(&run, &["check(s) failed"]);
+    assert!(run.stdout.contains("result: FAILED"));
+    let cut = dir.join("cut.mcap");
+    std::fs::write(&cut, &bytes[..bytes.len() * 2 / 3]).unwrap();
+    let run = ridesim(&["inspect", cut.to_str().unwrap()]);
+    assert_bad_input(&run, &["check(s) failed"]);
+    let run = ridesim(&["inspect", dir.join("missing.mcap").to_str().unwrap()]);
+    assert_bad_input(&run, &["cannot open"]);
+}
