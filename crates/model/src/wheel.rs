@@ -171,11 +171,13 @@ pub struct Corners<T>(pub [T; 4]);
 
 impl<T> Corners<T> {
     /// Builds the four values from a function of the wheel.
+    #[inline]
     pub fn from_fn(mut f: impl FnMut(Wheel) -> T) -> Self {
         Corners([f(Wheel::FL), f(Wheel::FR), f(Wheel::RL), f(Wheel::RR)])
     }
 
     /// Maps each value, keeping the wheel order.
+    #[inline]
     pub fn map<U>(&self, mut f: impl FnMut(Wheel, &T) -> U) -> Corners<U> {
         Corners::from_fn(|w| f(w, &self[w]))
     }
@@ -188,12 +190,14 @@ impl<T> Corners<T> {
 
 impl<T> Index<Wheel> for Corners<T> {
     type Output = T;
+    #[inline]
     fn index(&self, w: Wheel) -> &T {
         &self.0[w.index()]
     }
 }
 
 impl<T> IndexMut<Wheel> for Corners<T> {
+    #[inline]
     fn index_mut(&mut self, w: Wheel) -> &mut T {
         &mut self.0[w.index()]
     }

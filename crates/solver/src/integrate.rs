@@ -145,11 +145,13 @@ fn rk4_limit(lambda: Complex<f64>) -> f64 {
 /// Per-pattern effective matrices (suspension + tires of the wheels in contact).
 #[derive(Clone, Copy)]
 struct Pattern {
-    /// Newmark: K̂⁻¹ and the history matrices of p̂ = f + A1 u + A2 v + A3 a.
-    khat_inv: Mat7,
-    a1: Mat7,
-    a2: Mat7,
-    a3: Mat7,
+    /// Newmark: u_{n+1} = K̂⁻¹ p̂ with p̂ = f + A1 u + A2 v + A3 a, folded into
+    /// u_{n+1} = W f_w + B1 u + B2 v + B3 a, where W = K̂⁻¹ restricted to the wheel columns (f
+    /// acts on the wheel DOFs only) and B_i = K̂⁻¹ A_i.
+    w: SMatrix<f64, 7, 4>,
+    b1: Mat7,
+    b2: Mat7,
+    b3: Mat7,
 }
 
 /// A prepared integrator for one model and options.
@@ -312,11 +314,12 @@ impl<'m> Integrator<'m> {
             let a1 = m * (1.0 / (beta * h * h)) + c * (gamma / (beta * h));
             let a2 = m * (1.0 / (beta * h)) + c * (gamma / beta - 1.0);
             let a3 = m * (1.0 / (2.0 * beta) - 1.0) + c * (h * (gamma / (2.0 * beta) - 1.0));
+            let w = SMatrix::<f64, 7, 4>::from_fn(|i, j| khat_inv[(i, wheel_row(Wheel::ALL[j]))]);
             self.patterns[p] = Some(Box::new(Pattern {
-                khat_inv,
-                a1,
-                a2,
-                a3,
+                w,
+                b1: khat_inv * a1,
+                b2: khat_inv * a2,
+                b3: khat_inv * a3,
             }));
         }
         self.patterns[p].as_deref().expect("pattern just built")
@@ -344,17 +347,14 @@ impl<'m> Integrator<'m> {
     /// External force of pattern p: tires in contact push k_t y + c_t ẏ (their −k_t z, −c_t ż
     /// terms are in the pattern's K and C); airborne wheels lose their static load.
     #[inline]
-    fn pattern_force(&self, p: usize, y: &Vec4, yd: &Vec4) -> Vec7 {
-        let mut f = Vec7::zeros();
-        for i in 0..4 {
-            let r = wheel_row(Wheel::ALL[i]);
-            f[r] = if p & (1 << i) != 0 {
+    fn pattern_force(&self, p: usize, y: &Vec4, yd: &Vec4) -> Vec4 {
+        Vec4::from_fn(|i, _| {
+            if p & (1 << i) != 0 {
                 self.kt[i] * y[i] + self.ct[i] * yd[i]
             } else {
                 -self.static_load[i]
-            };
-        }
-        f
+            }
+        })
     }
 
     /// Acceleration from the equations of motion (the contact law evaluated at this state).
@@ -440,8 +440,7 @@ impl<'m> Integrator<'m> {
                     for _ in 0..6 {
                         let f = self.pattern_force(p, &y1, &yd1);
                         let pat = self.pattern(p);
-                        let phat = f + pat.a1 * q + pat.a2 * v + pat.a3 * a;
-                        let u1 = pat.khat_inv * phat;
+                        let u1 = pat.w * f + pat.b1 * q + pat.b2 * v + pat.b3 * a;
                         let a1 = (u1 - q) * (1.0 / (beta * dt * dt))
                             - v * (1.0 / (beta * dt))
                             - a * (1.0 / (2.0 * beta) - 1.0);
