@@ -399,6 +399,33 @@ pub fn analyze(
     })
 }
 
+/// What the octave-band coherency of [`coherence_bands`] converges to for a road with
+/// coherence `model`: γ(n) averaged over the band's bins `n_cycles_per_m` (those in
+/// [c/√2, c·√2) for the centre c) with the PSD weights n^−w. NaN if the band holds no bin.
+pub fn expected_band_coherency(
+    model: crate::CoherenceModel,
+    track_m: f64,
+    class_hint: Option<Iso8608Class>,
+    waviness: f64,
+    n_cycles_per_m: &[f64],
+    centre_cycles_per_m: f64,
+) -> f64 {
+    let (lo, hi) = (
+        centre_cycles_per_m / 2f64.sqrt(),
+        centre_cycles_per_m * 2f64.sqrt(),
+    );
+    let (mut num, mut den) = (0.0, 0.0);
+    for &n in n_cycles_per_m
+        .iter()
+        .filter(|n| **n >= lo && **n < hi && **n > 0.0)
+    {
+        let w = n.powf(-waviness);
+        num += w * model.coherency(n, track_m, class_hint);
+        den += w;
+    }
+    num / den
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -431,31 +458,4 @@ mod tests {
         assert!(iri_m_per_km(&flat[..100], 0.05).is_err());
         assert!(iri_m_per_km(&flat, 0.5).is_err());
     }
-}
-
-/// What the octave-band coherency of [`coherence_bands`] converges to for a road with
-/// coherence `model`: γ(n) averaged over the band's bins `n_cycles_per_m` (those in
-/// [c/√2, c·√2) for the centre c) with the PSD weights n^−w. NaN if the band holds no bin.
-pub fn expected_band_coherency(
-    model: crate::CoherenceModel,
-    track_m: f64,
-    class_hint: Option<Iso8608Class>,
-    waviness: f64,
-    n_cycles_per_m: &[f64],
-    centre_cycles_per_m: f64,
-) -> f64 {
-    let (lo, hi) = (
-        centre_cycles_per_m / 2f64.sqrt(),
-        centre_cycles_per_m * 2f64.sqrt(),
-    );
-    let (mut num, mut den) = (0.0, 0.0);
-    for &n in n_cycles_per_m
-        .iter()
-        .filter(|n| **n >= lo && **n < hi && **n > 0.0)
-    {
-        let w = n.powf(-waviness);
-        num += w * model.coherency(n, track_m, class_hint);
-        den += w;
-    }
-    num / den
 }
