@@ -235,3 +235,48 @@ fn inspect_rejects_corrupt_and_truncated_files() {
     let run = ridesim(&["inspect", dir.join("missing.mcap").to_str().unwrap()]);
     assert_bad_input(&run, &["cannot open"]);
 }
+
+#[test]
+fn shipped_layout_refers_to_real_topics_and_fields() {
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/docs/foxglove-layout.json"
+    ))
+    .unwrap();
+    let layout: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let panels = layout["configById"].as_object().unwrap();
+    let schema_of = |topic: &str| -> serde_json::Value {
+        let (_, name) = ridesim_record::TOPICS
+            .iter()
+            .find(|(t, _)| *t == topic)
+            .unwrap_or_else(|| panic!("layout uses unknown topic {topic}"));
+        let (_, data) = ridesim_record::SCHEMAS
+            .iter()
+            .find(|(n, _)| n == name)
+            .unwrap();
+        serde_json::from_str(data).unwrap()
+    };
+    let mut plotted = Vec::new();
+    for (id, cfg) in panels {
+        if id.starts_with("3D!") {
+            assert_eq!(cfg["followTf"], ridesim_record::BODY_FRAME);
+            assert_eq!(cfg["topics"]["/scene"]["visible"], true);
+        }
+        if let Some(paths) = cfg.get("paths").and_then(|p| p.as_array()) {
+            for p in paths {
+                let value = p["value"].as_str().unwrap();
+                let (topic, field) = value.split_once('.').unwrap();
+                let schema = schema_of(topic);
+                assert!(
+                    schema["properties"].get(field).is_some(),
+                    "{value}: no field {field} in {topic}"
+                );
+                plotted.push(value.to_string());
+            }
+        }
+    }
+    for w in ["fl", "fr", "rl", "rr"] {
+        assert!(plotted.contains(&format!("/wheel/{w}.tire_load_n")));
+    }
+    assert!(plotted.contains(&"/body.heave_acc_wk_m_s2".to_string()));
+}

@@ -302,11 +302,12 @@ fn crc32(data: &[u8]) -> u32 {
 
 /// Reads the record at `offset`: (opcode, body).
 fn read_record_at(f: &mut File, offset: u64) -> Result<(u8, Vec<u8>)> {
+    let size = f.metadata()?.len();
     f.seek(SeekFrom::Start(offset))?;
     let mut head = [0u8; 9];
     f.read_exact(&mut head)?;
     let len = u64::from_le_bytes(head[1..9].try_into().expect("8 bytes"));
-    if len > 1 << 32 {
+    if offset.saturating_add(9).saturating_add(len) > size {
         bail!("record at offset {offset} claims {len} bytes");
     }
     let mut body = vec![0u8; len as usize];
@@ -397,7 +398,9 @@ pub fn run(args: InspectArgs) -> Result<()> {
         LinearReaderOptions::default()
             .with_validate_chunk_crcs(true)
             .with_validate_data_section_crc(true)
-            .with_validate_summary_section_crc(true),
+            .with_validate_summary_section_crc(true)
+            // No record can be longer than the file: a corrupt length must not allocate more.
+            .with_record_length_limit(usize::try_from(size).unwrap_or(usize::MAX)),
     );
     let mut st = State::default();
     let mut r = Report::default();

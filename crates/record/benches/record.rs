@@ -83,21 +83,29 @@ fn record(options: &RecorderOptions) -> (u64, usize) {
 }
 
 fn bench(c: &mut Criterion) {
-    let (messages, bytes) = record(&RecorderOptions::new());
-    eprintln!(
-        "one run: {messages} messages, {bytes} bytes zstd ({:.1} B/message)",
-        bytes as f64 / messages as f64
-    );
+    let variants = [
+        ("zstd1", RecorderOptions::new()),
+        ("zstd3", RecorderOptions::new().compression_level(3)),
+        ("lz4", RecorderOptions::new().compression(Compression::Lz4)),
+        (
+            "none",
+            RecorderOptions::new().compression(Compression::None),
+        ),
+    ];
+    let mut messages = 0;
+    for (name, opts) in &variants {
+        let (n, bytes) = record(opts);
+        messages = n;
+        eprintln!(
+            "{name}: {n} messages, {bytes} bytes ({:.1} B/message)",
+            bytes as f64 / n as f64
+        );
+    }
     let mut g = c.benchmark_group("record_10s_1khz");
     g.sample_size(10);
     g.throughput(Throughput::Elements(messages));
-    for (name, comp) in [
-        ("zstd", Compression::Zstd),
-        ("lz4", Compression::Lz4),
-        ("none", Compression::None),
-    ] {
-        let opts = RecorderOptions::new().compression(comp);
-        g.bench_function(name, |b| b.iter(|| black_box(record(&opts))));
+    for (name, opts) in &variants {
+        g.bench_function(*name, |b| b.iter(|| black_box(record(opts))));
     }
     g.finish();
 }
