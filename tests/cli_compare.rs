@@ -201,3 +201,35 @@ fn bad_input_exits_2() {
     );
     assert!(!out.exists(), "no half-written report");
 }
+
+#[test]
+fn mcap_per_run_is_valid() {
+    let dir = scratch("cli_compare_mcap");
+    let out = dir.join("r");
+    compare(
+        &[
+            "--scenarios",
+            "1,4",
+            "--classes",
+            "C",
+            "--speeds-kmh",
+            "60",
+            "--seeds",
+            "1",
+            "--length-m",
+            "150",
+            "--mcap",
+        ],
+        &out,
+    );
+    let files: Vec<_> = std::fs::read_dir(out.join("mcap"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    assert_eq!(files.len(), 2, "{files:?}");
+    for f in files {
+        let run = ridesim(&["inspect", f.to_str().unwrap()]);
+        assert_eq!(run.code, 0, "{}: {}", f.display(), run.stderr);
+        assert!(run.stdout.contains("/wheel/rr"));
+    }
+}

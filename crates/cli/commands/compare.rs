@@ -255,9 +255,14 @@ fn parse_class(s: &str) -> Result<Iso8608Class> {
 
 /// A drive that also records an MCAP file (one per run, `--mcap`).
 fn record_path(out: &Path, r: &RunRow) -> PathBuf {
+    let road: String = r
+        .road
+        .chars()
+        .map(|c| if c.is_ascii_alphanumeric() { c } else { '-' })
+        .collect();
     out.join("mcap").join(format!(
-        "{}_{}_{:.0}kmh_seed{}.mcap",
-        r.tire_set, r.road, r.speed_kmh, r.seed
+        "{}_{road}_{:.0}kmh_seed{}.mcap",
+        r.tire_set, r.speed_kmh, r.seed
     ))
 }
 
