@@ -35,6 +35,7 @@ fn generate_class_c_then_analyze_says_class_c() {
     // The JSON form: Gd(n0) within ±10 % of 256e-6 m³, w within ±0.1, IRI near 8.7 m/km, and
     // the coherency tracking the isotropic reference in the well-resolved bands.
     let svg = dir.join("c.svg");
+    let psd = dir.join("psd.csv");
     let run = ridesim(&[
         "road",
         "analyze",
@@ -43,6 +44,8 @@ fn generate_class_c_then_analyze_says_class_c() {
         "json",
         "--plot",
         s(&svg),
+        "--psd-out",
+        s(&psd),
     ]);
     assert_eq!(run.code, 0, "{}", run.stderr);
     let v: serde_json::Value = serde_json::from_str(&run.stdout).unwrap();
@@ -66,6 +69,11 @@ fn generate_class_c_then_analyze_says_class_c() {
             b["centre_cycles_per_m"]
         );
     }
+    let table = std::fs::read_to_string(&psd).unwrap();
+    assert!(
+        table.starts_with("n_cycles_per_m,left_m3,right_m3,cross_re_m3,cross_im_m3,coherency\n")
+    );
+    assert_eq!(table.lines().count(), 1 + 2049);
     let plot = std::fs::read_to_string(&svg).unwrap();
     assert!(
         plot.starts_with("<svg")

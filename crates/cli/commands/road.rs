@@ -31,7 +31,7 @@ pub struct RoadOptions {
     /// Waviness w, the PSD slope exponent (default 2).
     #[arg(long, allow_negative_numbers = true)]
     pub waviness: Option<f64>,
-    /// Road length, m (default: the road file's, else 2000; `drive` and `compare` choose their own).
+    /// Road length, m (`road generate`: default the road file's, else 2000; `drive`: the drive length).
     #[arg(long, allow_negative_numbers = true)]
     pub length_m: Option<f64>,
     /// Profile sample spacing, m (default 0.05).
@@ -194,6 +194,10 @@ pub struct AnalyzeArgs {
     /// Draw the estimated PSD against the ISO 8608 class bands to this .svg or .png file.
     #[arg(long)]
     pub plot: Option<PathBuf>,
+    /// Also write the Welch spectra as CSV (n_cycles_per_m, left_m3, right_m3, cross_re_m3,
+    /// cross_im_m3, coherency) to this file.
+    #[arg(long)]
+    pub psd_out: Option<PathBuf>,
     /// Track width B for the reference coherence column, m (default 1.535).
     #[arg(long, allow_negative_numbers = true)]
     pub track_m: Option<f64>,
@@ -340,6 +344,10 @@ fn run_analyze(args: AnalyzeArgs) -> Result<()> {
         crate::plot::save(path, &fig)?;
         eprintln!("ridesim: wrote PSD plot {}", path.display());
     }
+    if let Some(path) = &args.psd_out {
+        crate::io::write_atomic(path, psd_csv(&a).as_bytes())?;
+        eprintln!("ridesim: wrote PSD table {}", path.display());
+    }
     match args.format {
         AnalyzeFormat::Table => print!("{}", table(&a, &args, track_m, &profile)),
         AnalyzeFormat::Json => {
@@ -381,6 +389,31 @@ fn reference_coherency(a: &ProfileAnalysis, args: &AnalyzeArgs, track_m: f64, ce
         &a.psd.n_cycles_per_m,
         centre,
     )
+}
+
+/// The Welch spectra as CSV, one row per bin.
+fn psd_csv(a: &ProfileAnalysis) -> String {
+    let p = &a.psd;
+    let mut s = String::from("n_cycles_per_m,left_m3,right_m3,cross_re_m3,cross_im_m3,coherency\n");
+    for i in 0..p.n_cycles_per_m.len() {
+        let den = (p.left_m3[i] * p.right_m3[i]).sqrt();
+        let coh = if den > 0.0 {
+            p.cross_re_m3[i] / den
+        } else {
+            f64::NAN
+        };
+        let _ = writeln!(
+            s,
+            "{},{:e},{:e},{:e},{:e},{}",
+            p.n_cycles_per_m[i],
+            p.left_m3[i],
+            p.right_m3[i],
+            p.cross_re_m3[i],
+            p.cross_im_m3[i],
+            coh
+        );
+    }
+    s
 }
 
 fn e6(v: f64) -> String {
