@@ -187,3 +187,55 @@ mod tests {
         }
     }
 }
+
+#[cfg(test)]
+mod fuzz {
+    use super::*;
+
+    /// Random (deterministic LCG) drives over a random profile: `new` either errors or every
+    /// item is finite and the stream has `steps + 1` items; nothing panics.
+    #[test]
+    fn random_drives_never_panic() {
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = move || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut ok = 0;
+        for _ in 0..300 {
+            let n = 2 + (next() * 500.0) as usize;
+            let dx = 0.01 + next() * 0.3;
+            let left: Vec<f64> = (0..n).map(|_| next() - 0.5).collect();
+            let right: Vec<f64> = (0..n).map(|_| next() - 0.5).collect();
+            let p = TwoTrackProfile::new(dx, left, right).unwrap();
+            let l = next() * 4.0 - 0.5;
+            let v = next() * 40.0 - 2.0;
+            let dt = next() * 0.02 - 0.001;
+            // Mostly drives that fit, some that overrun the profile.
+            let steps =
+                (next() * 1.2 * p.length_m() / (v * dt).abs().max(1e-4)).min(20_000.0) as u64;
+            let start = next() * 5.0 - 0.5;
+            if let Ok(w) = WheelInputs::new(&p, l, v, dt, steps, start) {
+                assert!(drive_length_m(l, v, dt, steps, start) <= p.length_m() * (1.0 + 1e-12));
+                let mut count = 0;
+                for c in w {
+                    assert!(
+                        c.iter()
+                            .all(|(_, x)| x.z_m.is_finite() && x.zdot_m_per_s.is_finite())
+                    );
+                    assert!(c.iter().all(|(_, x)| x.z_m.abs() <= 0.5 + 1e-9));
+                    count += 1;
+                }
+                assert_eq!(count, steps + 1);
+                ok += 1;
+            }
+        }
+        assert!(ok > 50, "only {ok} valid drives");
+        // Exactly at the end of the profile is allowed.
+        let p = TwoTrackProfile::new(0.1, vec![0.0; 101], vec![1.0; 101]).unwrap();
+        let w = WheelInputs::new(&p, 2.0, 10.0, 0.01, 80, 0.0).unwrap();
+        assert_eq!(w.last().unwrap()[Wheel::FR].z_m, 1.0);
+    }
+}
