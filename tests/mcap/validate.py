@@ -19,6 +19,7 @@ Usage: validate.py --foxglove-schemas DIR FILE.mcap...
 import argparse
 import json
 import math
+import re
 import struct
 import sys
 import zlib
@@ -54,6 +55,26 @@ def walk_numbers(v, path="$"):
     elif isinstance(v, list):
         for i, x in enumerate(v):
             walk_numbers(x, f"{path}[{i}]")
+
+
+PATH_SAFE = re.compile(r"^[A-Za-z0-9_-]+$")
+
+
+def foxglove_compatible(schema, where="$"):
+    """What Foxglove's JSON-schema parser accepts: no $ref, no type unions or null, path-safe
+    property names, oneOf only with numeric consts."""
+    if isinstance(schema, dict):
+        assert "$ref" not in schema, f"{where}: $ref"
+        t = schema.get("type")
+        assert not isinstance(t, list) and t != "null", f"{where}: type {t!r}"
+        for alt in schema.get("oneOf", []):
+            assert isinstance(alt.get("const"), (int, float)), f"{where}: oneOf without numeric const"
+        for k, v in schema.get("properties", {}).items():
+            assert PATH_SAFE.match(k), f"{where}: property name {k!r} not path-safe"
+            foxglove_compatible(v, f"{where}.{k}")
+        if "items" in schema:
+            assert schema["items"].get("type") != "array", f"{where}: array of arrays"
+            foxglove_compatible(schema["items"], f"{where}[]")
 
 
 def ts_ns(t):
@@ -122,6 +143,8 @@ def validate(path, fox_schemas):
             assert sch.name == EXPECTED[topic], f"{topic}: schema {sch.name}"
             embedded = json.loads(sch.data)
             assert embedded.get("type") == "object", f"{sch.name}: root must be an object"
+            foxglove_compatible(embedded, sch.name)
+            assert all(PATH_SAFE.match(seg) for seg in topic.split("/")[1:]), f"topic {topic}"
             if sch.name.startswith("foxglove."):
                 official = fox_schemas[sch.name]
                 assert embedded == official, f"{sch.name}: embedded schema differs from @foxglove/schemas"
