@@ -319,6 +319,13 @@ pub fn iri_expected_m_per_km(gd_n0_m3: f64) -> f64 {
     0.543 * (gd_n0_m3 / 1e-6).sqrt()
 }
 
+/// The inverse of [`iri_expected_m_per_km`]: the Gd(n0) (w = 2) of an ISO road with IRI
+/// `iri_m_per_km`, m³: `(IRI/0.543)²·1e-6`. For example IRI 2 m/km ↔ 13.6e-6 m³ (class A),
+/// 6 m/km ↔ 122e-6 m³ (class B).
+pub fn gd_n0_m3_from_iri(iri_m_per_km: f64) -> f64 {
+    (iri_m_per_km / 0.543).powi(2) * 1e-6
+}
+
 /// Sample excess-free kurtosis E[(x − x̄)⁴]/σ⁴ (3 for a Gaussian).
 pub fn kurtosis(x: &[f64]) -> f64 {
     let n = x.len() as f64;
@@ -447,6 +454,22 @@ mod tests {
         assert!((mean / (2.0 / 12.0 * 0.1) - 1.0).abs() < 0.03, "{mean}");
         let bands = coherence_bands(&psd);
         assert!(bands.iter().all(|b| (b.coherency - 1.0).abs() < 1e-12));
+    }
+
+    #[test]
+    fn iri_conversion_round_trips() {
+        for c in Iso8608Class::ALL {
+            let g = c.gd_n0_m3();
+            assert!((gd_n0_m3_from_iri(iri_expected_m_per_km(g)) / g - 1.0).abs() < 1e-12);
+        }
+        assert_eq!(
+            Iso8608Class::containing(gd_n0_m3_from_iri(2.0)),
+            Iso8608Class::A
+        );
+        assert_eq!(
+            Iso8608Class::containing(gd_n0_m3_from_iri(6.0)),
+            Iso8608Class::B
+        );
     }
 
     #[test]

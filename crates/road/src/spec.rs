@@ -265,6 +265,18 @@ impl RoadSpec {
                 ),
             });
         }
+        // The Fourier record holds >= 32 cycles of n_min (generate.rs): bound it like the length.
+        let n_min_floor = 32.0 / (MAX_SAMPLES * self.dx_m);
+        if self.n_min_cycles_per_m < n_min_floor {
+            return Err(RoadError::InvalidParameter {
+                field: "n_min_cycles_per_m".into(),
+                value: self.n_min_cycles_per_m,
+                unit: "cycles/m",
+                requirement: format!(
+                    ">= 32/({MAX_SAMPLES} samples × dx_m) = {n_min_floor} cycles/m (the record must hold 32 of its cycles)"
+                ),
+            });
+        }
         if let Some(b) = self.enveloping_length_m {
             positive("enveloping_length_m", b, "m")?;
         }
@@ -368,6 +380,10 @@ mod tests {
                 "unknown field `lenght_m`",
             ),
             (r#"{"class": "C", "waviness": 0}"#, "waviness"),
+            (
+                r#"{"class": "C", "n_min_cycles_per_m": 1e-9}"#,
+                "n_min_cycles_per_m must be >= ",
+            ),
         ];
         for (json, needle) in cases {
             let e = RoadSpec::from_json(json, "road.json")
