@@ -390,3 +390,73 @@ fn file_recorder_is_atomic() {
     assert!(err.to_string().contains("cannot create MCAP file"), "{err}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn scene_messages_stay_small_on_long_roads() {
+    // 10 km at 2 cm spacing, decimated for display as the CLI does.
+    let n = 500_000;
+    let z: Vec<f64> = (0..n).map(|i| 0.02 * (i as f64 * 0.013).sin()).collect();
+    let road = RoadSurface {
+        dx_m: 0.02,
+        start_x_m: 0.0,
+        left_m: z.clone(),
+        right_m: z,
+        left_y_m: 0.75,
+        right_y_m: -0.75,
+    }
+    .decimated(0.1);
+    assert!((road.dx_m - 0.1).abs() < 1e-12);
+    assert_eq!(road.left_m.len(), 100_000);
+    let mut rec = Recorder::new(
+        Cursor::new(Vec::new()),
+        &RecorderOptions::new(),
+        geometry(),
+        road,
+    )
+    .unwrap();
+    // Jump along the road: one pose every 10 m.
+    for k in 0..1000u64 {
+        let pose = PoseFrame {
+            x_m: 10.0 * k as f64,
+            ..Default::default()
+        };
+        rec.write_pose(BASE_TIME_NS + k * 1_000_000, &pose).unwrap();
+    }
+    let (cursor, stats) = rec.finish().unwrap();
+    assert_eq!(stats.topic_message_counts["/scene"], 250); // one per 40 m cell
+    let bytes = cursor.into_inner();
+    let mut max = 0;
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        if m.channel.topic == "/scene" {
+            max = max.max(m.data.len());
+            let v: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
+            let pts = v["entities"][5]["lines"][0]["points"].as_array().unwrap();
+            // 120 m window at 0.1 m (clamped at the road's ends).
+            assert!(pts.len() <= 1202, "{}", pts.len());
+        }
+    }
+    assert!(max < 150_000, "largest /scene message {max} bytes");
+}
+
+#[test]
+fn geometry_is_validated() {
+    let mut g = geometry();
+    g.validate().unwrap();
+    g.wheel_radius_m = 0.0;
+    assert!(
+        g.validate()
+            .unwrap_err()
+            .to_string()
+            .contains("wheel radius")
+    );
+    let mut g = geometry();
+    g.cg_height_m = f64::NAN;
+    assert!(g.validate().is_err());
+    let mut r = road();
+    r.dx_m = -1.0;
+    assert!(r.validate().unwrap_err().to_string().contains("-1 m"));
+    let mut r = road();
+    r.right_m.pop();
+    assert!(r.validate().is_err());
+}
