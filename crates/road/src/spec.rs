@@ -8,9 +8,10 @@ use serde::{Deserialize, Deserializer, Serialize};
 use std::fmt;
 use std::str::FromStr;
 
-/// Largest number of profile samples a spec may ask for (length_m / dx_m), to turn a typo such
-/// as `dx_m: 5e-9` into an error instead of an out-of-memory abort.
-pub const MAX_SAMPLES: f64 = 2e8;
+/// Largest number of profile samples a spec may ask for (length_m / dx_m): 2500 km at 5 cm, about
+/// 3 GB while generating. Turns a typo such as `dx_m: 5e-9` into an error instead of an
+/// out-of-memory abort.
+pub const MAX_SAMPLES: f64 = 5e7;
 
 /// How the Fourier amplitudes are drawn.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize)]
