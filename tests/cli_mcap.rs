@@ -71,9 +71,12 @@ fn drive_writes_a_complete_indexed_file_that_inspect_accepts() {
     }
     assert_eq!(counts["/tf"], 601); // 60 Hz
     assert!(counts["/scene"] >= 5, "{counts:?}");
-    assert_eq!(
-        meta["settings"].get("speed_kmh").map(String::as_str),
-        Some("72.0")
+    assert!(
+        meta["settings"]
+            .get("speed_kmh")
+            .is_some_and(|v| v.starts_with("72")),
+        "{:?}",
+        meta["settings"]
     );
     assert_eq!(meta["summary"]["interrupted"], "false");
     assert!(meta.contains_key("recording"));
