@@ -168,11 +168,11 @@ fn bad_input_is_one_line_exit_2() {
         ),
         (
             vec!["--class", "C", "--dx-m", "0"],
-            vec!["dx_m must be > 0 m", "got 0 m"],
+            vec!["--dx-m must be > 0 m", "got 0 m"],
         ),
         (
             vec!["--class", "C", "--length-m", "-5"],
-            vec!["length_m must be > 0 m", "-5 m"],
+            vec!["--length-m must be > 0 m", "-5 m"],
         ),
         (
             vec!["--class", "C", "--n-min-cycles-per-m", "3"],

@@ -72,6 +72,23 @@ impl RoadOptions {
 /// # Errors
 /// Unreadable or invalid road file; any invalid value (one line naming the field, value and unit).
 pub fn spec_from_options(opts: &RoadOptions) -> Result<RoadSpec> {
+    // Single values are checked under their flag names; `validate` then checks the combination.
+    for (flag, value, unit) in [
+        ("--gd-n0-m3", opts.gd_n0_m3, "m³"),
+        ("--waviness", opts.waviness, ""),
+        ("--length-m", opts.length_m, "m"),
+        ("--dx-m", opts.dx_m, "m"),
+        ("--n-min-cycles-per-m", opts.n_min_cycles_per_m, "cycles/m"),
+        ("--n-max-cycles-per-m", opts.n_max_cycles_per_m, "cycles/m"),
+        ("--enveloping-length-m", opts.enveloping_length_m, "m"),
+    ] {
+        if let Some(v) = value
+            && !(v.is_finite() && v > 0.0)
+        {
+            let sp = if unit.is_empty() { "" } else { " " };
+            bail!("{flag} must be > 0{sp}{unit}, got {v}{sp}{unit}");
+        }
+    }
     let mut spec = match &opts.road {
         Some(p) => RoadSpec::from_json(&read_text(p)?, &format!("road file {}", p.display()))?,
         None => {
