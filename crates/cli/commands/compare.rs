@@ -42,7 +42,7 @@ pub struct CompareArgs {
     /// Speeds, km/h (default 50,80,110).
     #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
     pub speeds_kmh: Vec<f64>,
-    /// Road realisation seeds (default 1,2,3).
+    /// Road realisation seeds (default 1,2,3); they replace the seed of road files too.
     #[arg(long, value_delimiter = ',')]
     pub seeds: Vec<String>,
     /// Drive length per run, m.
@@ -208,7 +208,8 @@ pub struct AggRow {
 }
 
 fn aggregate(runs: &[RunRow]) -> Vec<AggRow> {
-    let mut groups: Vec<((String, String, u64), Vec<&RunRow>)> = Vec::new();
+    type Key = (String, String, u64);
+    let mut groups: Vec<(Key, Vec<&RunRow>)> = Vec::new();
     for r in runs {
         let key = (r.tire_set.clone(), r.road.clone(), r.speed_kmh.to_bits());
         match groups.iter_mut().find(|(k, _)| *k == key) {
@@ -309,10 +310,9 @@ fn sweep(
         for (ri, road) in roads.iter().enumerate() {
             for (si, &speed) in speeds.iter().enumerate() {
                 for (ki, &seed) in seeds.iter().enumerate() {
+                    // --seeds sets the realisation of every road, road files included.
                     let mut spec = road.spec.clone();
-                    if !road.from_file {
-                        spec.seed = seed;
-                    }
+                    spec.seed = seed;
                     let length = if road.from_file {
                         None
                     } else {

@@ -382,7 +382,7 @@ impl Progress {
 
 impl Observer for Progress {
     fn observe(&mut self, s: &StepSample) -> Result<Flow, ObserverError> {
-        if s.step % self.every == 0 {
+        if s.step.is_multiple_of(self.every) {
             self.bar.set_position(s.step);
         }
         Ok(Flow::Continue)
