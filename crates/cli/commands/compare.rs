@@ -60,7 +60,7 @@ pub struct CompareArgs {
     /// Run on one thread (results are identical; for checking and profiling).
     #[arg(long)]
     pub serial: bool,
-    /// Also record one MCAP file per run into <out>/mcap/ (large: use with small sweeps).
+    /// Also record one MCAP file per run into `OUT/mcap/` (large: use with small sweeps).
     #[arg(long)]
     pub mcap: bool,
 }

@@ -16,7 +16,7 @@ pub struct Heatmap {
     pub rows: Vec<String>,
     /// Column labels (top).
     pub cols: Vec<String>,
-    /// values[row][col].
+    /// `values[row][col]`.
     pub values: Vec<Vec<f64>>,
     /// Decimal places written in the cells.
     pub decimals: usize,
