@@ -382,7 +382,7 @@ pub fn analyze(
     let fit = |p: &[f64]| {
         fit_track(&psd.n_cycles_per_m, p, psd.dn_cycles_per_m, lo, hi).ok_or_else(|| {
             RoadError::Inconsistent(format!(
-                "the fit band {lo:.4}–{hi:.4} cycles/m holds too few PSD bins (bin spacing {:.4} cycles/m): use a longer profile or a wider band",
+                "cannot fit the ISO 8608 PSD: the fit band {lo:.4}–{hi:.4} cycles/m needs 3 bins and 2 non-zero one-third-octave bands (bin spacing {:.4} cycles/m): use a longer or non-flat profile, or a wider band",
                 psd.dn_cycles_per_m
             ))
         })
