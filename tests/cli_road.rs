@@ -249,4 +249,8 @@ fn bad_input_is_one_line_exit_2() {
         &ridesim(&["road", "analyze", s(&dir.join("missing.csv"))]),
         &["missing.csv"],
     );
+    assert_bad_input(
+        &ridesim(&["road", "analyze", "x.csv", "--coherence", "bogus"]),
+        &["unknown coherence model `bogus`"],
+    );
 }

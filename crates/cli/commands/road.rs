@@ -218,9 +218,9 @@ pub struct AnalyzeArgs {
     /// Track width B for the reference coherence column, m (default 1.535).
     #[arg(long, allow_negative_numbers = true)]
     pub track_m: Option<f64>,
-    /// Coherence model of the reference column (default isotropic).
-    #[arg(long, default_value_t = CoherenceModel::Isotropic)]
-    pub coherence: CoherenceModel,
+    /// Coherence model of the reference column: isotropic (default), ammon, full, independent.
+    #[arg(long, default_value = "isotropic")]
+    pub coherence: String,
     /// Welch segment length, samples (default 4096).
     #[arg(long, default_value_t = ridesim_road::DEFAULT_SEGMENT_SAMPLES)]
     pub segment_samples: usize,
@@ -347,6 +347,7 @@ fn run_generate(args: GenerateArgs) -> Result<()> {
 
 fn run_analyze(args: AnalyzeArgs) -> Result<()> {
     let track_m = track_or_default(args.track_m)?;
+    let model: CoherenceModel = args.coherence.parse()?;
     let what = format!("profile {}", args.file.display());
     let text = read_text(&args.file)?;
     let profile = TwoTrackProfile::from_csv(&text, &what)?;
@@ -366,7 +367,7 @@ fn run_analyze(args: AnalyzeArgs) -> Result<()> {
         eprintln!("ridesim: wrote PSD table {}", path.display());
     }
     match args.format {
-        AnalyzeFormat::Table => print!("{}", table(&a, &args, track_m, &profile)),
+        AnalyzeFormat::Table => print!("{}", table(&a, &args, model, track_m, &profile)),
         AnalyzeFormat::Json => {
             let mut v = serde_json::to_value(&a)?;
             if let Some(o) = v.as_object_mut() {
@@ -380,12 +381,9 @@ fn run_analyze(args: AnalyzeArgs) -> Result<()> {
                 let reference: Vec<f64> = a
                     .coherence
                     .iter()
-                    .map(|b| reference_coherency(&a, &args, track_m, b.centre_cycles_per_m))
+                    .map(|b| reference_coherency(&a, model, track_m, b.centre_cycles_per_m))
                     .collect();
-                o.insert(
-                    "reference_coherence_model".into(),
-                    args.coherence.key().into(),
-                );
+                o.insert("reference_coherence_model".into(), model.key().into());
                 o.insert("reference_track_m".into(), track_m.into());
                 o.insert("reference_coherency".into(), reference.into());
             }
@@ -397,9 +395,14 @@ fn run_analyze(args: AnalyzeArgs) -> Result<()> {
 
 /// The reference model's γ averaged over the band's bins with ISO weights n^-2 (what the band
 /// estimate converges to on a road generated with that model).
-fn reference_coherency(a: &ProfileAnalysis, args: &AnalyzeArgs, track_m: f64, centre: f64) -> f64 {
+fn reference_coherency(
+    a: &ProfileAnalysis,
+    model: CoherenceModel,
+    track_m: f64,
+    centre: f64,
+) -> f64 {
     ridesim_road::expected_band_coherency(
-        args.coherence,
+        model,
         track_m,
         Some(a.class),
         2.0,
@@ -437,7 +440,13 @@ fn e6(v: f64) -> String {
     format!("{:.1}e-6", v * 1e6)
 }
 
-fn table(a: &ProfileAnalysis, args: &AnalyzeArgs, track_m: f64, p: &TwoTrackProfile) -> String {
+fn table(
+    a: &ProfileAnalysis,
+    args: &AnalyzeArgs,
+    model: CoherenceModel,
+    track_m: f64,
+    p: &TwoTrackProfile,
+) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
@@ -511,7 +520,7 @@ fn table(a: &ProfileAnalysis, args: &AnalyzeArgs, track_m: f64, p: &TwoTrackProf
     let _ = writeln!(
         s,
         "Left/right coherence by octave band (reference: {} model for B = {track_m} m, class {c}, averaged over the band):",
-        args.coherence
+        model
     );
     let _ = writeln!(
         s,
@@ -526,7 +535,7 @@ fn table(a: &ProfileAnalysis, args: &AnalyzeArgs, track_m: f64, p: &TwoTrackProf
             b.bins,
             b.coherency,
             b.squared_coherence,
-            reference_coherency(a, args, track_m, b.centre_cycles_per_m)
+            reference_coherency(a, model, track_m, b.centre_cycles_per_m)
         );
     }
     s
