@@ -136,6 +136,13 @@ fn opencrg_text_and_binary() {
         text.lines().all(|l| l.len() <= 72),
         "header or record longer than 72 characters"
     );
+    // `analyze` reads OpenCRG too (the wheel paths are the two long sections).
+    let run = ridesim(&["road", "analyze", s(&crg), "--format", "json"]);
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    let v: serde_json::Value = serde_json::from_str(&run.stdout).unwrap();
+    assert_eq!(v["samples"], 1001);
+    let run = ridesim(&["road", "analyze", s(&crg), "--track-m", "4"]);
+    assert_bad_input(&run, &["d.crg", "outside the OpenCRG grid"]);
     let bin = dir.join("d.bin");
     let run = ridesim(&[
         "road",

@@ -161,7 +161,7 @@ pub struct RoadArgs {
 enum RoadCommand {
     /// Generate a two-track ISO 8608 road profile (CSV `s_m,left_m,right_m` or OpenCRG `.crg`).
     Generate(GenerateArgs),
-    /// Analyse a profile CSV: class, Gd(n0), waviness, RMS, IRI, coherence by octave band.
+    /// Analyse a profile (CSV or OpenCRG): class, Gd(n0), waviness, RMS, IRI, coherence by octave band.
     Analyze(AnalyzeArgs),
 }
 
@@ -206,7 +206,8 @@ pub enum AnalyzeFormat {
 /// Arguments of `ridesim road analyze`.
 #[derive(Args, Debug)]
 pub struct AnalyzeArgs {
-    /// Profile CSV with columns s_m,left_m,right_m (uniform spacing).
+    /// Profile CSV with columns s_m,left_m,right_m (uniform spacing), or an OpenCRG .crg road
+    /// (wheel paths at v = ±track/2 with --track-m, else its two long sections).
     pub file: PathBuf,
     /// Draw the estimated PSD against the ISO 8608 class bands to this .svg or .png file.
     #[arg(long)]
@@ -215,7 +216,8 @@ pub struct AnalyzeArgs {
     /// cross_im_m3, coherency) to this file.
     #[arg(long)]
     pub psd_out: Option<PathBuf>,
-    /// Track width B for the reference coherence column, m (default 1.535).
+    /// Track width B, m: the reference coherence column (default 1.535) and, for a .crg file,
+    /// where the wheel paths are read (default its two long sections).
     #[arg(long, allow_negative_numbers = true)]
     pub track_m: Option<f64>,
     /// Coherence model of the reference column: isotropic (default), ammon, full, independent.
@@ -349,8 +351,18 @@ fn run_analyze(args: AnalyzeArgs) -> Result<()> {
     let track_m = track_or_default(args.track_m)?;
     let model: CoherenceModel = args.coherence.parse()?;
     let what = format!("profile {}", args.file.display());
-    let text = read_text(&args.file)?;
-    let profile = TwoTrackProfile::from_csv(&text, &what)?;
+    let is_crg = args
+        .file
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("crg"));
+    let profile = if is_crg {
+        let bytes = std::fs::read(&args.file)
+            .with_context(|| format!("cannot read {}", args.file.display()))?;
+        TwoTrackProfile::from_opencrg(&bytes, &what, args.track_m)?
+    } else {
+        TwoTrackProfile::from_csv(&read_text(&args.file)?, &what)?
+    };
     let options = AnalysisOptions {
         segment_samples: args.segment_samples,
         n_min_cycles_per_m: args.n_min_cycles_per_m,

@@ -19,6 +19,9 @@ pub enum CrgFormat {
     Binary,
 }
 
+/// Number of samples [`TwoTrackProfile::from_opencrg`] accepts, at most.
+const MAX_READ_SAMPLES: usize = 50_000_000;
+
 /// Longest header record the format allows, characters.
 const MAX_HEADER_CHARS: usize = 72;
 
@@ -94,5 +97,65 @@ impl TwoTrackProfile {
             }
         }
         Ok(out)
+    }
+}
+
+impl TwoTrackProfile {
+    /// Reads the two wheel paths of an OpenCRG road (any file the ASAM C-API reads, through
+    /// the pure-Rust `opencrg` reader): heights at every u node of the grid, on the long lines
+    /// v = +B/2 (left) and v = −B/2 (right), including the reference line's height, slope and
+    /// banking. With `track_m = None` and exactly two long sections (as ridesim writes), the two
+    /// sections are the wheel paths; otherwise `track_m` is required.
+    ///
+    /// # Errors
+    /// An unreadable file ([`RoadError::Parse`] naming `what`), a missing `track_m` for a
+    /// multi-section grid, a wheel path outside the grid's v range or through a NaN hole.
+    pub fn from_opencrg(bytes: &[u8], what: &str, track_m: Option<f64>) -> RoadResult<Self> {
+        let grid = opencrg::CrgGrid::from_bytes(bytes).map_err(|e| RoadError::Parse {
+            what: what.to_string(),
+            message: format!("OpenCRG: {e}"),
+        })?;
+        let (nu, nv) = grid.dims();
+        let (u0, u1) = grid.u_range();
+        let (v0, v1) = grid.v_range();
+        if !(2..=MAX_READ_SAMPLES).contains(&nu) {
+            return Err(RoadError::Inconsistent(format!(
+                "{what}: OpenCRG grid has {nu} cross sections, need 2..={MAX_READ_SAMPLES}"
+            )));
+        }
+        let (vl, vr) = match track_m {
+            Some(b) => {
+                positive("track_m", b, "m")?;
+                (b / 2.0, -b / 2.0)
+            }
+            None if nv == 2 => (v1, v0),
+            None => {
+                return Err(RoadError::Inconsistent(format!(
+                    "{what}: OpenCRG grid has {nv} long sections (v = {v0}..{v1} m): give the track width to pick the wheel paths"
+                )));
+            }
+        };
+        let tol = 1e-9 * (1.0 + v1.abs().max(v0.abs()));
+        for v in [vl, vr] {
+            if v < v0 - tol || v > v1 + tol {
+                return Err(RoadError::Inconsistent(format!(
+                    "{what}: wheel path v = {v} m is outside the OpenCRG grid v = {v0}..{v1} m (readers would repeat the edge)"
+                )));
+            }
+        }
+        let du = (u1 - u0) / (nu - 1) as f64;
+        let path = |v: f64| -> RoadResult<Vec<f64>> {
+            (0..nu)
+                .map(|i| {
+                    let u = u0 + i as f64 * du;
+                    grid.elevation_at_uv(opencrg::Uv { u, v }).ok_or_else(|| {
+                        RoadError::Inconsistent(format!(
+                            "{what}: no OpenCRG height at u = {u} m, v = {v} m (a NaN hole)"
+                        ))
+                    })
+                })
+                .collect()
+        };
+        TwoTrackProfile::new(du, path(vl)?, path(vr)?)
     }
 }

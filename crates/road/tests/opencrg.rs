@@ -51,6 +51,27 @@ fn check(format: CrgFormat, tol_m: f64) {
         );
     }
     assert!(worst < tol_m, "{format:?}: worst node error {worst} m");
+    // ridesim's own reader (through the same crate) gives the profile back.
+    let q = TwoTrackProfile::from_opencrg(&bytes, "t.crg", None).unwrap();
+    assert_eq!(q.len(), p.len());
+    assert!((q.dx_m - p.dx_m).abs() < 1e-12);
+    for (a, b) in q
+        .left_m
+        .iter()
+        .zip(&p.left_m)
+        .chain(q.right_m.iter().zip(&p.right_m))
+    {
+        assert!((a - b).abs() < tol_m);
+    }
+    let q2 = TwoTrackProfile::from_opencrg(&bytes, "t.crg", Some(1.5)).unwrap();
+    assert_eq!(q, q2);
+    let e = TwoTrackProfile::from_opencrg(&bytes, "t.crg", Some(3.0))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("v = 1.5 m is outside") && e.starts_with("t.crg"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -63,6 +84,14 @@ fn text_lrfi_reads_back() {
 fn binary_krbi_reads_back() {
     // f32 rounding: relative 6e-8 of heights below 0.5 m.
     check(CrgFormat::Binary, 5e-8);
+}
+
+#[test]
+fn garbage_is_a_parse_error() {
+    let e = TwoTrackProfile::from_opencrg(b"hello", "x.crg", None)
+        .unwrap_err()
+        .to_string();
+    assert!(e.starts_with("x.crg: OpenCRG"), "{e}");
 }
 
 #[test]
