@@ -119,7 +119,7 @@ fn small_sweep_is_consistent_with_drive_serial_and_crn() {
         "--length-m",
         "100",
     ]);
-    assert_bad_input(&again, &["already exists", "--force"]);
+    assert_bad_input(&again, &["already holds a report", "--force"]);
     let forced = ridesim(&[
         "compare",
         "--force",
@@ -143,8 +143,11 @@ fn small_sweep_is_consistent_with_drive_serial_and_crn() {
 fn val_default_sweep_simulated_dlc_agrees_with_spectral() {
     // The README's main job on the built-in default (12 tire sets × A–E × 50/80/110 km/h × 3 seeds).
     // Where no wheel lifts off (< 0.1 % of the time) the unilateral model is the linear one, so the
-    // mean DLC over the three seeds must match the frequency-domain expectation: tolerance 4 standard
-    // errors of an RMS over 3 records of at least 63 s with 5 Hz bandwidth (≈ 4.2 %) + 1.5 %.
+    // mean DLC over the three seeds must match the frequency-domain expectation. Tolerance: 3
+    // standard errors of the mean of three RMS estimates, 3/(2√(B·T)·√3) with B = 5 Hz and the
+    // shortest evaluated record T = 2000 m / (110 km/h) − 2 s = 63.5 s (3.9 %), + 1 % for the road
+    // discretisation (docs/solver.md).
+    let tol = 3.0 / (2.0 * (5.0f64 * 63.5).sqrt() * 3f64.sqrt()) + 0.01;
     let dir = scratch("cli_compare_default");
     let v = compare(&[], &dir.join("report"));
     assert_eq!(v["runs"].as_array().unwrap().len(), 12 * 5 * 3 * 3);
@@ -161,7 +164,7 @@ fn val_default_sweep_simulated_dlc_agrees_with_spectral() {
             let sim = a["mean"][format!("dlc_{w}")].as_f64().unwrap();
             let spec = a["mean"][format!("spectral_dlc_{w}")].as_f64().unwrap();
             assert!(
-                (sim / spec - 1.0).abs() < 0.057,
+                (sim / spec - 1.0).abs() < tol,
                 "{} {} {} km/h {w}: sim {sim} spectral {spec}",
                 a["tire_set"],
                 a["road"],

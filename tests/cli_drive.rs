@@ -83,48 +83,59 @@ fn rms_se(b_hz: f64, t_s: f64) -> f64 {
 
 #[test]
 fn val_time_domain_matches_frequency_domain_on_long_drives() {
-    // Linear contact (the model the spectral solution describes), several classes, speeds and two
-    // coherence models. Tolerance: 4 standard errors of the RMS estimate for the record length
-    // (bandwidth 5 Hz for tire loads, 1 Hz for body quantities dominated by the body modes), plus
-    // 1.5 % for the discretisation of the road (linear interpolation, aliasing) and the time step.
-    for (class, kmh, coherence, seed) in [
-        ("A", "50", "isotropic", "3"),
-        ("C", "72", "isotropic", "1"),
-        ("E", "110", "independent", "7"),
-        ("C", "110", "full", "2"),
+    // Linear contact (the model the spectral solution describes), classes A, C, E, 50–110 km/h,
+    // three coherence models; the mean ratio simulated/spectral over three 10 km realisations.
+    // Tolerance = 3 standard errors of that mean + 1 % (the residual bias of the road
+    // discretisation at dx = 0.05 m, docs/solver.md). Standard error of one RMS estimate over T
+    // seconds of a Gaussian signal with effective bandwidth B: 1/(2√(BT)); B = 5 Hz for tire
+    // loads (wheel-hop band), 1 Hz for the body quantities (bounce/pitch band, conservative);
+    // for the VDV (a fourth-power mean) 0.82/√(BT).
+    const SEEDS: [&str; 3] = ["1", "2", "3"];
+    for (class, kmh, coherence) in [
+        ("A", "50", "isotropic"),
+        ("C", "72", "isotropic"),
+        ("E", "110", "independent"),
+        ("C", "110", "full"),
     ] {
-        let v = drive(
-            &[
-                "--class",
-                class,
-                "--speed-kmh",
-                kmh,
-                "--length-m",
-                "10000",
-                "--contact",
-                "linear",
-                "--coherence",
-                coherence,
-                "--seed",
-                seed,
-                "--spectral",
-            ],
-            &format!("spectral_{class}_{kmh}"),
-        );
-        let t = v["evaluated_duration_s"].as_f64().unwrap();
-        let load_tol = 4.0 * rms_se(5.0, t) + 0.015;
-        let body_tol = 4.0 * rms_se(1.0, t) + 0.015;
+        let runs: Vec<Value> = SEEDS
+            .iter()
+            .map(|seed| {
+                drive(
+                    &[
+                        "--class",
+                        class,
+                        "--speed-kmh",
+                        kmh,
+                        "--length-m",
+                        "10000",
+                        "--contact",
+                        "linear",
+                        "--coherence",
+                        coherence,
+                        "--seed",
+                        seed,
+                        "--spectral",
+                    ],
+                    &format!("spectral_{class}_{kmh}_{seed}"),
+                )
+            })
+            .collect();
+        let t = runs[0]["evaluated_duration_s"].as_f64().unwrap();
+        let n = SEEDS.len() as f64;
+        let tol = |se: f64| 3.0 * se / n.sqrt() + 0.01;
+        let load_tol = tol(rms_se(5.0, t));
+        let body_tol = tol(rms_se(1.0, t));
+        let vdv_tol = tol(0.82 / (1.0 * t).sqrt());
         let check = |path: &[&str], tol: f64| {
-            let mut a = &v;
-            let mut b = &v["spectral"];
-            for p in path {
-                a = &a[*p];
-                b = &b[*p];
-            }
-            let (a, b) = (a.as_f64().unwrap(), b.as_f64().unwrap());
+            let get = |v: &Value| path.iter().fold(v, |a, p| &a[*p]).as_f64().unwrap();
+            let ratio = runs
+                .iter()
+                .map(|v| get(v) / get(&v["spectral"]))
+                .sum::<f64>()
+                / n;
             assert!(
-                (a / b - 1.0).abs() < tol,
-                "class {class} {kmh} km/h {coherence}: {path:?} simulated {a} vs spectral {b} (tol {tol:.3})"
+                (ratio - 1.0).abs() < tol,
+                "class {class} {kmh} km/h {coherence}: {path:?} mean simulated/spectral {ratio:.4} (tol {tol:.4})"
             );
         };
         for w in WHEELS {
@@ -133,6 +144,7 @@ fn val_time_domain_matches_frequency_domain_on_long_drives() {
         }
         check(&["body", "heave_acc_rms_m_s2"], body_tol);
         check(&["body", "heave_acc_wk_rms_m_s2"], body_tol);
+        check(&["body", "vdv_m_s1_75"], vdv_tol);
         check(&["body", "pitch_acc_rms_rad_s2"], body_tol);
         if coherence != "full" {
             check(&["body", "roll_acc_rms_rad_s2"], body_tol);
@@ -252,10 +264,40 @@ fn bad_input_exits_2() {
         &["--length-m", "-5", "m"],
     );
     assert_bad_input(
-        &ridesim(&["drive", "--integrator", "rk4", "--dt-s", "0.05"]),
+        &ridesim(&[
+            "drive",
+            "--integrator",
+            "rk4",
+            "--dt-s",
+            "0.05",
+            "--speed-kmh",
+            "3.6",
+            "--length-m",
+            "100",
+        ]),
         &["dt_s = 0.05 s", "rk4", "dt_s <="],
     );
     assert_bad_input(&ridesim(&["drive", "--class", "Z"]), &["Z"]);
+    assert_bad_input(
+        &ridesim(&["drive", "--dt-s", "0.5"]),
+        &["--dt-s = 0.5 s", "dx_m = 0.05 m", "--dt-s <="],
+    );
+    assert_bad_input(
+        &ridesim(&["drive", "--dt-s", "1e-300"]),
+        &["--dt-s must be >="],
+    );
+    assert_bad_input(
+        &ridesim(&["drive", "--length-m", "0.01"]),
+        &["nothing to evaluate"],
+    );
+    assert_bad_input(
+        &ridesim(&["drive", "--settle-s", "1e9"]),
+        &["nothing to evaluate"],
+    );
+    assert_bad_input(
+        &ridesim(&["drive", "--speed-kmh", "1e308"]),
+        &["--speed-kmh must be <= 1000"],
+    );
     assert_bad_input(
         &ridesim(&["drive", "--scenario", "13"]),
         &["scenario", "13"],
@@ -284,7 +326,7 @@ fn bad_input_exits_2() {
     let spec = ridesim(&[
         "drive",
         "--length-m",
-        "50",
+        "100",
         "--summary-json",
         dir.join("s.json").to_str().unwrap(),
     ]);

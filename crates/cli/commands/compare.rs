@@ -936,11 +936,27 @@ pub fn run(args: CompareArgs) -> Result<()> {
     }
     // Output folder: refuse to overwrite without --force; build in a temporary folder.
     let out = &args.out;
-    if out.exists() && !args.force {
-        bail!(
-            "output folder {} already exists (use --force to replace it)",
-            out.display()
-        );
+    // Only an empty folder or one holding a ridesim report may be replaced (never user data).
+    let holds_report = out.join("report.md").is_file() && out.join("summary.json").is_file();
+    if out.exists() {
+        if !out.is_dir() {
+            bail!("output folder {} exists and is not a folder", out.display());
+        }
+        let empty = std::fs::read_dir(out)
+            .map(|mut d| d.next().is_none())
+            .unwrap_or(false);
+        if holds_report && !args.force {
+            bail!(
+                "output folder {} already holds a report (use --force to replace it)",
+                out.display()
+            );
+        }
+        if !holds_report && !empty {
+            bail!(
+                "output folder {} exists and does not hold a ridesim report: refusing to replace it",
+                out.display()
+            );
+        }
     }
     let parent = out
         .parent()
@@ -1027,20 +1043,28 @@ pub fn run(args: CompareArgs) -> Result<()> {
             return Err(e);
         }
     };
-    if out.exists() {
-        let old = parent.join(format!(
-            ".{}.old-{}",
-            out.file_name()
-                .map_or("report".into(), |n| n.to_string_lossy().into_owned()),
-            std::process::id()
-        ));
-        std::fs::rename(out, &old).with_context(|| format!("cannot replace {}", out.display()))?;
-        std::fs::rename(&tmp, out)
-            .with_context(|| format!("cannot move the report into {}", out.display()))?;
-        let _ = std::fs::remove_dir_all(&old);
-    } else {
-        std::fs::rename(&tmp, out)
-            .with_context(|| format!("cannot move the report into {}", out.display()))?;
+    let install = || -> Result<()> {
+        if out.exists() {
+            let old = parent.join(format!(
+                ".{}.old-{}",
+                out.file_name()
+                    .map_or("report".into(), |n| n.to_string_lossy().into_owned()),
+                std::process::id()
+            ));
+            std::fs::rename(out, &old)
+                .with_context(|| format!("cannot replace {}", out.display()))?;
+            std::fs::rename(&tmp, out)
+                .with_context(|| format!("cannot move the report into {}", out.display()))?;
+            let _ = std::fs::remove_dir_all(&old);
+        } else {
+            std::fs::rename(&tmp, out)
+                .with_context(|| format!("cannot move the report into {}", out.display()))?;
+        }
+        Ok(())
+    };
+    if let Err(e) = install() {
+        let _ = std::fs::remove_dir_all(&tmp);
+        return Err(e);
     }
     eprintln!(
         "ridesim: {} runs in {:.1} s on {} thread(s); report in {}",

@@ -122,6 +122,15 @@ pub struct DriveArgs {
 /// Default drive length when neither --length-m, --duration-s nor a road file says otherwise, m.
 pub const DEFAULT_DRIVE_LENGTH_M: f64 = 2000.0;
 
+/// Largest accepted speed, km/h.
+pub const MAX_SPEED_KMH: f64 = 1000.0;
+/// Smallest accepted time step, s.
+pub const MIN_DT_S: f64 = 1e-6;
+/// Largest accepted number of steps of one drive.
+pub const MAX_STEPS: u64 = 2_000_000_000;
+/// A drive must evaluate at least this long after the settling time, s.
+pub const MIN_EVALUATED_S: f64 = 1.0;
+
 /// Everything needed to run one drive, resolved and validated.
 pub struct DrivePlan {
     /// The case (vehicle with tires).
@@ -161,6 +170,9 @@ impl DrivePlan {
         sim: &SimOptions,
     ) -> Result<Self> {
         let speed_m_per_s = positive("--speed-kmh", speed_kmh, "km/h")? / 3.6;
+        if speed_kmh > MAX_SPEED_KMH {
+            bail!("--speed-kmh must be <= {MAX_SPEED_KMH} km/h, got {speed_kmh} km/h");
+        }
         let dt = positive("--dt-s", sim.dt_s, "s")?;
         if !(sim.settle_s.is_finite() && sim.settle_s >= 0.0) {
             bail!("--settle-s must be >= 0 s, got {} s", sim.settle_s);
@@ -185,10 +197,31 @@ impl DrivePlan {
                 road.length_m
             );
         }
-        let steps = (length_m / speed_m_per_s / dt).round() as u64;
-        if steps == 0 {
+        if dt < MIN_DT_S {
+            bail!("--dt-s must be >= {MIN_DT_S} s, got {dt} s");
+        }
+        // The wheel must not skip road samples: one step may advance at most one sample spacing
+        // (beyond that the road is under-sampled in time and the results are meaningless).
+        if speed_m_per_s * dt > road.dx_m {
             bail!(
-                "the drive ({length_m} m at {speed_kmh} km/h) is shorter than one time step dt_s = {dt} s"
+                "--dt-s = {dt} s at {speed_kmh} km/h advances {:.4} m per step, more than the road sample spacing dx_m = {} m: use --dt-s <= {:.6} s",
+                speed_m_per_s * dt,
+                road.dx_m,
+                road.dx_m / speed_m_per_s
+            );
+        }
+        let steps_f = (length_m / speed_m_per_s / dt).round();
+        if steps_f > MAX_STEPS as f64 {
+            bail!(
+                "the drive needs {steps_f:.3e} steps (more than {MAX_STEPS:.1e}): shorten it or use a larger --dt-s"
+            );
+        }
+        let steps = steps_f as u64;
+        let duration_s = steps as f64 * dt;
+        if duration_s <= sim.settle_s + MIN_EVALUATED_S {
+            bail!(
+                "the drive lasts {duration_s:.3} s ({length_m} m at {speed_kmh} km/h), not more than the settling time {} s + {MIN_EVALUATED_S} s: nothing to evaluate (lengthen the drive or lower --settle-s)",
+                sim.settle_s
             );
         }
         // The road length depends on the drive length only (not on speed or dt), so every run of
@@ -282,21 +315,46 @@ impl DrivePlan {
                 (std::f64::consts::PI * x).sin() / (std::f64::consts::PI * x)
             }
         };
-        // The solver sees the linear interpolant of the dx grid: PSD factor sinc⁴(n dx); the
-        // optional enveloping moving average: its transfer squared.
-        let psd = |n: f64| {
-            let mut g = road.displacement_psd_m3(n) * sinc(n * dx).powi(4);
+        // The solver sees the linear interpolant of the dx grid (and, optionally, the grid after
+        // the enveloping moving average). The interpolant of a sampled band-limited process has
+        // the spectrum Σ_k G(|n − k/Δx|)·sinc⁴(nΔx): the road band times the triangle kernel, plus
+        // its images around k/Δx. The images are weak in height but not in slope (their slope
+        // PSD is ≈ (nΔx)² of the band's), and the tire damper passes road velocity straight
+        // into the tire load, so the first IMAGES images are integrated too.
+        const IMAGES: i32 = 2;
+        let base = |n: f64| -> (f64, f64) {
+            let mut g = road.displacement_psd_m3(n);
+            if g == 0.0 {
+                return (0.0, 0.0);
+            }
             if let Some(l) = env {
                 g *= enveloping_transfer(n, l).powi(2);
             }
-            g
+            (g, g * road.coherency(n, track))
         };
-        let coh = |n: f64| road.coherency(n, track);
+        let sum = |n: f64, which: usize| -> f64 {
+            let kernel = sinc(n * dx).powi(4);
+            (-IMAGES..=IMAGES)
+                .map(|k| {
+                    let b = base((n - k as f64 / dx).abs());
+                    if which == 0 { b.0 } else { b.1 }
+                })
+                .sum::<f64>()
+                * kernel
+        };
+        let psd = |n: f64| sum(n, 0);
+        let cross = |n: f64| sum(n, 1);
+        let (lo, hi) = (road.n_min_cycles_per_m, road.n_max_cycles_per_m);
+        let mut bands = vec![(lo, hi)];
+        for k in 1..=IMAGES {
+            let c = k as f64 / dx;
+            bands.push((c - hi, c - lo));
+            bands.push((c + lo, c + hi));
+        }
         let spectrum = RoadSpectrum {
             track_psd_m3: &psd,
-            coherency: &coh,
-            n_min_cycles_per_m: road.n_min_cycles_per_m,
-            n_max_cycles_per_m: road.n_max_cycles_per_m,
+            cross_psd_m3: &cross,
+            bands_cycles_per_m: bands,
         };
         let evaluated = (self.duration_s() - self.settle_s).max(0.0);
         expected_summary(&self.model, &spectrum, self.speed_m_per_s, evaluated)
@@ -514,7 +572,7 @@ pub fn table(plan: &DrivePlan, sim: &DriveSummary, spectral: Option<&DriveSummar
         "rad/s²",
     );
     if sp {
-        s.push_str("(spectral: frequency-domain expectation of the linear model; lift-off = Gaussian Φ(−1/DLC), VDV = 1.4·a_w·T^¼)\n");
+        s.push_str("(spectral: frequency-domain expectation of the linear model; lift-off = Gaussian Φ(−1/DLC), VDV = 3^¼·a_w·T^¼)\n");
     }
     s
 }

@@ -30,21 +30,27 @@ type C = Complex<f64>;
 type Row4 = SMatrix<C, 1, 4>;
 type Mat4c = SMatrix<C, 4, 4>;
 
-/// The stationary road seen by the car, as spectra.
+/// The stationary road seen by the car, as spectra of the input signal each wheel actually
+/// receives (for a sampled profile: the linear interpolant, whose spectrum also has images of
+/// the road band around multiples of 1/Δx).
 pub struct RoadSpectrum<'a> {
-    /// One-sided spatial displacement PSD of each track G_d(n), m³ (n in cycles/m), including
-    /// any filter the time-domain input applies (enveloping, interpolation).
+    /// One-sided spatial displacement PSD of each track at spatial frequency n, m³ (n in
+    /// cycles/m), including every filter the time-domain input applies.
     pub track_psd_m3: &'a dyn Fn(f64) -> f64,
-    /// Left/right coherency γ(n) (real, −1..1).
-    pub coherency: &'a dyn Fn(f64) -> f64,
-    /// Lower band edge, cycles/m.
-    pub n_min_cycles_per_m: f64,
-    /// Upper band edge, cycles/m.
-    pub n_max_cycles_per_m: f64,
+    /// One-sided left/right cross-spectral density (real part), m³; γ·G for a single band.
+    pub cross_psd_m3: &'a dyn Fn(f64) -> f64,
+    /// Spatial-frequency bands (cycles/m) where the PSD is non-zero; each is integrated on its
+    /// own grid (log-spaced when it spans more than a decade).
+    pub bands_cycles_per_m: Vec<(f64, f64)>,
 }
 
-/// Number of log-spaced frequency points of the integration grid.
+/// Number of frequency points of the integration grid per band spanning more than a decade
+/// (log-spaced); narrower bands (interpolation images) get a quarter of it, linearly spaced.
 pub const GRID_POINTS: usize = 4000;
+
+/// The expected vibration dose value factor for a Gaussian signal: E[a⁴] = 3σ⁴, so
+/// VDV = (3 σ⁴ T)^¼ = 3^¼ σ T^¼ ≈ 1.316 σ T^¼ (ISO 2631-1's "estimated VDV" uses 1.4).
+pub const GAUSSIAN_VDV_FACTOR: f64 = 1.316_074_012_952_492_5;
 
 /// Standard normal CDF Φ(x) (via erfc, |error| < 1.2e-7).
 pub fn normal_cdf(x: f64) -> f64 {
@@ -76,15 +82,11 @@ pub fn input_cross_spectrum(
     f_hz: f64,
 ) -> Mat4c {
     let n = f_hz / speed_m_per_s;
-    let g = if n >= road.n_min_cycles_per_m && n <= road.n_max_cycles_per_m {
-        (road.track_psd_m3)(n) / speed_m_per_s
-    } else {
-        0.0
-    };
-    let gamma = (road.coherency)(n);
+    let g = (road.track_psd_m3)(n) / speed_m_per_s;
+    let cross = (road.cross_psd_m3)(n) / speed_m_per_s;
     let e = C::from_polar(1.0, 2.0 * PI * f_hz * wheelbase_m / speed_m_per_s);
     let gc = C::new(g, 0.0);
-    let lr = C::new(gamma * g, 0.0);
+    let lr = C::new(cross, 0.0);
     // Index order FL, FR, RL, RR.
     let mut s = Mat4c::zeros();
     s[(0, 0)] = gc;
@@ -109,66 +111,87 @@ fn quad(t: &Row4, s: &Mat4c) -> f64 {
     (t * s * t.adjoint())[(0, 0)].re
 }
 
+/// The integration grid (temporal frequencies, Hz) of the road bands at `speed_m_per_s`.
+fn grid(road: &RoadSpectrum, speed_m_per_s: f64) -> Vec<Vec<f64>> {
+    road.bands_cycles_per_m
+        .iter()
+        .filter(|(a, b)| b > a && *a > 0.0)
+        .map(|&(a, b)| {
+            let (f_lo, f_hi) = (a * speed_m_per_s, b * speed_m_per_s);
+            if f_hi / f_lo > 10.0 {
+                let ratio = (f_hi / f_lo).ln();
+                (0..GRID_POINTS)
+                    .map(|k| f_lo * (ratio * k as f64 / (GRID_POINTS - 1) as f64).exp())
+                    .collect()
+            } else {
+                let n = GRID_POINTS / 4;
+                (0..n)
+                    .map(|k| f_lo + (f_hi - f_lo) * k as f64 / (n - 1) as f64)
+                    .collect()
+            }
+        })
+        .collect()
+}
+
 /// Expected drive statistics of the linear model on a stationary Gaussian road at constant
-/// speed. `duration_s` is used only for the VDV estimate 1.4·a_w·T^¼.
+/// speed. `duration_s` is used only for the VDV expectation [`GAUSSIAN_VDV_FACTOR`]·a_w·T^¼.
 pub fn expected_summary(
     model: &Model,
     road: &RoadSpectrum,
     speed_m_per_s: f64,
     duration_s: f64,
 ) -> DriveSummary {
-    let f_lo = road.n_min_cycles_per_m * speed_m_per_s;
-    let f_hi = road.n_max_cycles_per_m * speed_m_per_s;
     let l = model.wheelbase_m();
-    let ratio = (f_hi / f_lo).ln();
     let mut load = [0.0; 4];
     let mut travel = [0.0; 4];
     let (mut heave, mut wk, mut roll, mut pitch) = (0.0, 0.0, 0.0, 0.0);
-    let mut prev: Option<(f64, [f64; 12])> = None;
-    for k in 0..GRID_POINTS {
-        let f = f_lo * (ratio * k as f64 / (GRID_POINTS - 1) as f64).exp();
-        let w = 2.0 * PI * f;
-        let h = match model.frequency_response(f) {
-            Some(h) => h,
-            None => continue,
-        };
-        let s = input_cross_spectrum(road, l, speed_m_per_s, f);
-        let mut vals = [0.0; 12];
-        for wh in Wheel::ALL {
-            let i = wh.index();
-            let r = wh.dof().index();
-            let c = &model.corners[wh];
-            let kt = C::new(c.tire_stiffness_n_per_m, w * c.tire_damping_n_s_per_m);
-            let t_load = Row4::from_fn(|_, a| {
-                kt * (if a == i {
-                    C::new(1.0, 0.0)
-                } else {
-                    C::new(0.0, 0.0)
-                } - h[(r, a)])
-            });
-            let g = model.geometry_vector(wh);
-            let t_travel = Row4::from_fn(|_, a| (0..7).map(|j| h[(j, a)] * g[j]).sum());
-            vals[i] = quad(&t_load, &s);
-            vals[4 + i] = quad(&t_travel, &s);
-        }
-        let acc = |d: Dof| Row4::from_fn(|_, a| h[(d.index(), a)] * (-w * w));
-        let th = acc(Dof::Heave);
-        vals[8] = quad(&th, &s);
-        vals[9] = vals[8] * wk_magnitude(f).powi(2);
-        vals[10] = quad(&acc(Dof::Roll), &s);
-        vals[11] = quad(&acc(Dof::Pitch), &s);
-        if let Some((fp, pv)) = prev {
-            let df = f - fp;
-            for i in 0..4 {
-                load[i] += 0.5 * (vals[i] + pv[i]) * df;
-                travel[i] += 0.5 * (vals[4 + i] + pv[4 + i]) * df;
+    for band in grid(road, speed_m_per_s) {
+        let mut prev: Option<(f64, [f64; 12])> = None;
+        for f in band {
+            let w = 2.0 * PI * f;
+            // The dynamic stiffness is regular for any damped model; an undamped model exactly at
+            // a natural frequency has an infinite response there, and the point is skipped.
+            let Some(h) = model.frequency_response(f) else {
+                continue;
+            };
+            let s = input_cross_spectrum(road, l, speed_m_per_s, f);
+            let mut vals = [0.0; 12];
+            for wh in Wheel::ALL {
+                let i = wh.index();
+                let r = wh.dof().index();
+                let c = &model.corners[wh];
+                let kt = C::new(c.tire_stiffness_n_per_m, w * c.tire_damping_n_s_per_m);
+                let t_load = Row4::from_fn(|_, a| {
+                    let own = if a == i {
+                        C::new(1.0, 0.0)
+                    } else {
+                        C::new(0.0, 0.0)
+                    };
+                    kt * (own - h[(r, a)])
+                });
+                let g = model.geometry_vector(wh);
+                let t_travel = Row4::from_fn(|_, a| (0..7).map(|j| h[(j, a)] * g[j]).sum());
+                vals[i] = quad(&t_load, &s);
+                vals[4 + i] = quad(&t_travel, &s);
             }
-            heave += 0.5 * (vals[8] + pv[8]) * df;
-            wk += 0.5 * (vals[9] + pv[9]) * df;
-            roll += 0.5 * (vals[10] + pv[10]) * df;
-            pitch += 0.5 * (vals[11] + pv[11]) * df;
+            let acc = |d: Dof| Row4::from_fn(|_, a| h[(d.index(), a)] * (-w * w));
+            vals[8] = quad(&acc(Dof::Heave), &s);
+            vals[9] = vals[8] * wk_magnitude(f).powi(2);
+            vals[10] = quad(&acc(Dof::Roll), &s);
+            vals[11] = quad(&acc(Dof::Pitch), &s);
+            if let Some((fp, pv)) = prev {
+                let df = f - fp;
+                for i in 0..4 {
+                    load[i] += 0.5 * (vals[i] + pv[i]) * df;
+                    travel[i] += 0.5 * (vals[4 + i] + pv[4 + i]) * df;
+                }
+                heave += 0.5 * (vals[8] + pv[8]) * df;
+                wk += 0.5 * (vals[9] + pv[9]) * df;
+                roll += 0.5 * (vals[10] + pv[10]) * df;
+                pitch += 0.5 * (vals[11] + pv[11]) * df;
+            }
+            prev = Some((f, vals));
         }
-        prev = Some((f, vals));
     }
     let wheels: BTreeMap<String, WheelSummary> = Wheel::ALL
         .iter()
@@ -201,7 +224,7 @@ pub fn expected_summary(
         body: BodySummary {
             heave_acc_rms_m_s2: heave.sqrt(),
             heave_acc_wk_rms_m_s2: aw,
-            vdv_m_s1_75: 1.4 * aw * duration_s.max(0.0).powf(0.25),
+            vdv_m_s1_75: GAUSSIAN_VDV_FACTOR * aw * duration_s.max(0.0).powf(0.25),
             roll_acc_rms_rad_s2: roll.sqrt(),
             pitch_acc_rms_rad_s2: pitch.sqrt(),
         },
@@ -212,6 +235,11 @@ pub fn expected_summary(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn gaussian_vdv_factor() {
+        assert!((GAUSSIAN_VDV_FACTOR - 3f64.powf(0.25)).abs() < 1e-15);
+    }
 
     #[test]
     fn normal_cdf_values() {

@@ -45,7 +45,7 @@ pub struct BodySummary {
     /// ISO 2631-1 Wk-weighted RMS heave acceleration, m/s².
     pub heave_acc_wk_rms_m_s2: f64,
     /// Vibration dose value of the Wk-weighted heave acceleration, m/s^1.75
-    /// (spectral: the estimate 1.4 a_w T^¼).
+    /// (spectral: the Gaussian expectation 3^¼ a_w T^¼).
     pub vdv_m_s1_75: f64,
     /// RMS roll acceleration, rad/s².
     pub roll_acc_rms_rad_s2: f64,
