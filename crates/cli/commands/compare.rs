@@ -592,11 +592,33 @@ fn report(
             let (cb, cw) = by(&|a| a.mean["heave_acc_wk_rms_m_s2"]);
             let spread = front(fw, "dlc").0 / front(fb, "dlc").0 - 1.0;
             let ci = rows.iter().map(|a| front(a, "dlc").1).fold(0.0, f64::max);
-            let diff = front(fw, "dlc").0 - front(fb, "dlc").0;
+            // Paired comparison (common random numbers): per seed, the relative front-DLC
+            // difference between the two sets on the same road; mean ± 95 % CI over seeds.
+            let fdlc = |r: &RunRow| {
+                0.5 * (r.simulated.wheel(Wheel::FL).dlc + r.simulated.wheel(Wheel::FR).dlc)
+            };
+            let paired: Vec<f64> = sweep
+                .runs
+                .iter()
+                .filter(|r| r.tire_set == fw.tire_set && r.road == road.label && r.speed_kmh == v)
+                .filter_map(|w| {
+                    sweep
+                        .runs
+                        .iter()
+                        .find(|b| {
+                            b.tire_set == fb.tire_set
+                                && b.road == w.road
+                                && b.speed_kmh == v
+                                && b.seed == w.seed
+                        })
+                        .map(|b| 100.0 * (fdlc(w) / fdlc(b) - 1.0))
+                })
+                .collect();
+            let (pm_mean, pm_ci) = mean_ci(&paired);
             let _ = writeln!(
                 s,
                 "- **{} at {v:.0} km/h**: steadiest front wheel loads {} (DLC {:.4}), least steady {} ({:.4}), a spread of {:.1} % \
-                 ({}); rear DLC best {} ({:.4}) / worst {} ({:.4}); most comfortable {} (Wk {:.3} m/s²) vs {} ({:.3} m/s²).",
+                 ({}; paired over the same roads: {}); rear DLC best {} ({:.4}) / worst {} ({:.4}); most comfortable {} (Wk {:.3} m/s²) vs {} ({:.3} m/s²).",
                 road.label,
                 fb.tire_set,
                 front(fb, "dlc").0,
@@ -604,12 +626,14 @@ fn report(
                 front(fw, "dlc").0,
                 100.0 * spread,
                 if ci.is_finite() && ci > 0.0 {
-                    format!(
-                        "{:.1} × the largest seed-to-seed 95 % CI of ±{ci:.4}",
-                        diff / ci
-                    )
+                    format!("the largest seed-to-seed 95 % CI of a mean is ±{ci:.4}")
                 } else {
                     "single seed: no confidence interval".to_string()
+                },
+                if pm_ci.is_finite() {
+                    format!("+{pm_mean:.2} % ± {pm_ci:.2} %")
+                } else {
+                    format!("+{pm_mean:.2} %")
                 },
                 rb.tire_set,
                 rear(rb, "dlc").0,

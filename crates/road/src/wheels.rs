@@ -95,7 +95,9 @@ impl<'a> WheelInputs<'a> {
     /// Height and road velocity on one track at grid position u.
     fn at(&self, track: &[f64], u: f64) -> WheelInput {
         let last = track.len() - 2;
-        let i = (u.floor().max(0.0) as usize).min(last);
+        // `as usize` truncates toward zero (= floor for u ≥ 0) and saturates negatives to 0,
+        // without a libm floor call in the hot loop.
+        let i = (u as usize).min(last);
         let frac = u - i as f64;
         let (a, b) = (track[i], track[i + 1]);
         let d = b - a;
