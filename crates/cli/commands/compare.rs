@@ -925,9 +925,16 @@ pub fn run(args: CompareArgs) -> Result<()> {
     for p in &args.road {
         let text = crate::inputs::read_text(p)?;
         let spec = RoadSpec::from_json(&text, &format!("road file {}", p.display()))?;
-        let label = p
+        let stem = p
             .file_stem()
             .map_or("road".into(), |s| s.to_string_lossy().into_owned());
+        // Labels key the aggregates: keep them unique (two files may share a name).
+        let mut label = stem.clone();
+        let mut k = 2;
+        while roads.iter().any(|r: &RoadItem| r.label == label) {
+            label = format!("{stem}-{k}");
+            k += 1;
+        }
         roads.push(RoadItem {
             label,
             spec,

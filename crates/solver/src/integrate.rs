@@ -310,7 +310,11 @@ impl<'m> Integrator<'m> {
                 Scheme::Rk4 => (0.5, 0.25),
             };
             let khat = k + c * (gamma / (beta * h)) + m * (1.0 / (beta * h * h));
-            let khat_inv = khat.try_inverse().unwrap_or_else(Mat7::zeros);
+            // K̂ = K + (γ/βh) C + M/(βh²) is symmetric positive definite (M > 0 is validated,
+            // K and C are positive semi-definite), so the inverse exists.
+            let khat_inv = khat
+                .try_inverse()
+                .expect("Newmark effective stiffness K̂ is positive definite");
             let a1 = m * (1.0 / (beta * h * h)) + c * (gamma / (beta * h));
             let a2 = m * (1.0 / (beta * h)) + c * (gamma / beta - 1.0);
             let a3 = m * (1.0 / (2.0 * beta) - 1.0) + c * (h * (gamma / (2.0 * beta) - 1.0));

@@ -48,7 +48,7 @@ pub struct RoadSpectrum<'a> {
 /// (log-spaced); narrower bands (interpolation images) get a quarter of it, linearly spaced.
 pub const GRID_POINTS: usize = 4000;
 
-/// The expected vibration dose value factor for a Gaussian signal: E[a⁴] = 3σ⁴, so
+/// The expected vibration dose value factor for a Gaussian signal: `E[a⁴] = 3σ⁴`, so
 /// VDV = (3 σ⁴ T)^¼ = 3^¼ σ T^¼ ≈ 1.316 σ T^¼ (ISO 2631-1's "estimated VDV" uses 1.4).
 pub const GAUSSIAN_VDV_FACTOR: f64 = 1.316_074_012_952_492_5;
 
