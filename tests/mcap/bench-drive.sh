@@ -5,7 +5,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 cargo build --release --locked --quiet
-bin=target/release/ridesim
+bin="${CARGO_TARGET_DIR:-target}/release/ridesim"
 out="$(mktemp -d)"
 trap 'rm -rf "$out"' EXIT
 drive=(drive --class C --speed-kmh 72 --length-m 10000)

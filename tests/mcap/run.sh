@@ -18,7 +18,7 @@ cp tests/mcap/validate.mjs "$work/"
 
 echo "== mcap: record drives with the real binary"
 cargo build --release --locked --quiet
-bin=target/release/ridesim
+bin="${CARGO_TARGET_DIR:-target}/release/ridesim"
 "$bin" drive --class C --speed-kmh 72 --length-m 500 --mcap "$work/drive.mcap" >/dev/null
 "$bin" drive --class C --speed-kmh 72 --length-m 500 --mcap "$work/drive2.mcap" >/dev/null
 cmp "$work/drive.mcap" "$work/drive2.mcap"
