@@ -104,38 +104,28 @@ fn small_sweep_is_consistent_with_drive_serial_and_crn() {
         assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n", "{name}.png");
     }
     // An existing report is not overwritten without --force.
-    let again = ridesim(&[
-        "compare",
-        "--out",
-        dir.join("par").to_str().unwrap(),
-        "--scenarios",
-        "1",
-        "--classes",
-        "A",
-        "--speeds-kmh",
-        "50",
-        "--seeds",
-        "1",
-        "--length-m",
-        "100",
-    ]);
-    assert_bad_input(&again, &["already holds a report", "--force"]);
-    let forced = ridesim(&[
-        "compare",
-        "--force",
-        "--out",
-        dir.join("par").to_str().unwrap(),
-        "--scenarios",
-        "1",
-        "--classes",
-        "A",
-        "--speeds-kmh",
-        "50",
-        "--seeds",
-        "1",
-        "--length-m",
-        "100",
-    ]);
+    let par = dir.join("par");
+    let tiny = |force: bool| {
+        let mut a = vec!["compare", "--out", par.to_str().unwrap()];
+        a.extend_from_slice(&[
+            "--scenarios",
+            "1",
+            "--classes",
+            "A",
+            "--speeds-kmh",
+            "50",
+            "--seeds",
+            "1",
+            "--length-m",
+            "100",
+        ]);
+        if force {
+            a.push("--force");
+        }
+        ridesim(&a)
+    };
+    assert_bad_input(&tiny(false), &["already holds a report", "--force"]);
+    let forced = tiny(true);
     assert_eq!(forced.code, 0, "{}", forced.stderr);
 }
 

@@ -541,36 +541,25 @@ pub fn table(plan: &DrivePlan, sim: &DriveSummary, spectral: Option<&DriveSummar
     };
     s.push_str("body\n");
     let sb = spectral.map(|x| &x.body);
-    s += &body(
-        "heave acceleration RMS",
-        sim.body.heave_acc_rms_m_s2,
-        sb.map(|b| b.heave_acc_rms_m_s2),
-        "m/s²",
-    );
-    s += &body(
-        "heave acceleration Wk RMS (ISO 2631)",
-        sim.body.heave_acc_wk_rms_m_s2,
-        sb.map(|b| b.heave_acc_wk_rms_m_s2),
-        "m/s²",
-    );
-    s += &body(
-        "VDV (Wk)",
-        sim.body.vdv_m_s1_75,
-        sb.map(|b| b.vdv_m_s1_75),
-        "m/s^1.75",
-    );
-    s += &body(
-        "roll acceleration RMS",
-        sim.body.roll_acc_rms_rad_s2,
-        sb.map(|b| b.roll_acc_rms_rad_s2),
-        "rad/s²",
-    );
-    s += &body(
-        "pitch acceleration RMS",
-        sim.body.pitch_acc_rms_rad_s2,
-        sb.map(|b| b.pitch_acc_rms_rad_s2),
-        "rad/s²",
-    );
+    type Get = fn(&ridesim_solver::BodySummary) -> f64;
+    let rows: [(&str, Get, &str); 5] = [
+        ("heave acceleration RMS", |b| b.heave_acc_rms_m_s2, "m/s²"),
+        (
+            "heave acceleration Wk RMS (ISO 2631)",
+            |b| b.heave_acc_wk_rms_m_s2,
+            "m/s²",
+        ),
+        ("VDV (Wk)", |b| b.vdv_m_s1_75, "m/s^1.75"),
+        ("roll acceleration RMS", |b| b.roll_acc_rms_rad_s2, "rad/s²"),
+        (
+            "pitch acceleration RMS",
+            |b| b.pitch_acc_rms_rad_s2,
+            "rad/s²",
+        ),
+    ];
+    for (name, get, unit) in rows {
+        s += &body(name, get(&sim.body), sb.map(get), unit);
+    }
     if sp {
         s.push_str("(spectral: frequency-domain expectation of the linear model; lift-off = Gaussian Φ(−1/DLC), VDV = 3^¼·a_w·T^¼)\n");
     }
