@@ -226,3 +226,44 @@ fn mcap_per_run_is_valid() {
         assert!(run.stdout.contains("/wheel/rr"));
     }
 }
+
+#[test]
+fn interrupted_sweep_leaves_no_report() {
+    // Ctrl-C (SIGINT) during a sweep: exit 130, no report at the target, no temporary folder left.
+    let dir = scratch("cli_compare_interrupt");
+    let out = dir.join("r");
+    let child = std::process::Command::new(env!("CARGO_BIN_EXE_ridesim"))
+        .args([
+            "compare",
+            "--out",
+            out.to_str().unwrap(),
+            "--length-m",
+            "20000",
+        ])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Wait until the sweep has created its temporary folder.
+    let started = std::time::Instant::now();
+    while std::fs::read_dir(&dir).unwrap().count() == 0 {
+        assert!(started.elapsed().as_secs() < 60, "sweep did not start");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    let status = std::process::Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let done = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&done.stderr);
+    assert_eq!(done.status.code(), Some(130), "{stderr}");
+    assert!(stderr.contains("no report written"), "{stderr}");
+    assert!(!out.exists(), "no report at the target");
+    assert_eq!(
+        std::fs::read_dir(&dir).unwrap().count(),
+        0,
+        "temporary folder removed"
+    );
+}
