@@ -14,7 +14,7 @@ use ridesim_model::{ModelOptions, Wheel};
 use ridesim_road::{Iso8608Class, RoadSpec, TwoTrackProfile};
 use ridesim_solver::{DriveSummary, Flow, Observer, ObserverError, StepSample};
 use serde::Serialize;
-use serde_json::{Value, json};
+use serde_json::json;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -220,11 +220,11 @@ fn aggregate(runs: &[RunRow]) -> Vec<AggRow> {
     groups
         .into_iter()
         .map(|((tire_set, road, _), rs)| {
-            let names: Vec<String> = metrics(rs[0]).into_iter().map(|(n, _)| n).collect();
+            let per_run: Vec<Vec<(String, f64)>> = rs.iter().map(|r| metrics(r)).collect();
             let mut mean = BTreeMap::new();
             let mut ci95 = BTreeMap::new();
-            for (i, n) in names.iter().enumerate() {
-                let xs: Vec<f64> = rs.iter().map(|r| metrics(r)[i].1).collect();
+            for (i, (n, _)) in per_run[0].iter().enumerate() {
+                let xs: Vec<f64> = per_run.iter().map(|m| m[i].1).collect();
                 let (m, c) = mean_ci(&xs);
                 mean.insert(n.clone(), m);
                 ci95.insert(n.clone(), c);
@@ -254,16 +254,14 @@ fn parse_class(s: &str) -> Result<Iso8608Class> {
         .map_err(|e| anyhow::anyhow!("--classes: {e}"))
 }
 
-/// A drive that also records an MCAP file (one per run, `--mcap`).
-fn record_path(out: &Path, r: &RunRow) -> PathBuf {
-    let road: String = r
-        .road
+/// The MCAP file of one run of `--mcap` (portable name from the set, road, speed and seed).
+fn record_path(out: &Path, tire_set: &str, road: &str, speed_kmh: f64, seed: u64) -> PathBuf {
+    let road: String = road
         .chars()
         .map(|c| if c.is_ascii_alphanumeric() { c } else { '-' })
         .collect();
     out.join("mcap").join(format!(
-        "{}_{road}_{:.0}kmh_seed{}.mcap",
-        r.tire_set, r.speed_kmh, r.seed
+        "{tire_set}_{road}_{speed_kmh:.0}kmh_seed{seed}.mcap"
     ))
 }
 
@@ -302,14 +300,13 @@ fn sweep(
         case: usize,
         road: usize,
         speed: usize,
-        seed: usize,
         plan: DrivePlan,
     }
     let mut jobs = Vec::new();
     for (ci, (_, case)) in cases.iter().enumerate() {
         for (ri, road) in roads.iter().enumerate() {
             for (si, &speed) in speeds.iter().enumerate() {
-                for (ki, &seed) in seeds.iter().enumerate() {
+                for &seed in seeds {
                     // --seeds sets the realisation of every road, road files included.
                     let mut spec = road.spec.clone();
                     spec.seed = seed;
@@ -331,7 +328,6 @@ fn sweep(
                         case: ci,
                         road: ri,
                         speed: si,
-                        seed: ki,
                         plan,
                     });
                 }
@@ -342,8 +338,7 @@ fn sweep(
     let mut profiles: Vec<(RoadSpec, Arc<TwoTrackProfile>, String)> = Vec::new();
     let mut job_profile = Vec::with_capacity(jobs.len());
     for j in &jobs {
-        let key = (&j.plan.road, j.plan.coherence_track_m);
-        let idx = match profiles.iter().position(|(s, _, _)| s == key.0) {
+        let idx = match profiles.iter().position(|(s, _, _)| *s == j.plan.road) {
             Some(i) => i,
             None => {
                 let p = j.plan.profile()?;
@@ -355,22 +350,22 @@ fn sweep(
         job_profile.push(idx);
     }
     // The spectral expectation does not depend on the seed: one per (tire set, road, speed).
+    // `first_job[k]` is the first job of spectral key k, the one that computes it.
     let mut spectral_keys: Vec<(usize, usize, usize)> = Vec::new();
+    let mut first_job = Vec::new();
     let mut job_spectral = Vec::with_capacity(jobs.len());
-    for j in &jobs {
+    for (i, j) in jobs.iter().enumerate() {
         let key = (j.case, j.road, j.speed);
         let idx = spectral_keys
             .iter()
             .position(|k| *k == key)
             .unwrap_or_else(|| {
                 spectral_keys.push(key);
+                first_job.push(i);
                 spectral_keys.len() - 1
             });
         job_spectral.push(idx);
     }
-    let first_job: Vec<usize> = (0..spectral_keys.len())
-        .map(|k| job_spectral.iter().position(|&x| x == k).unwrap_or(0))
-        .collect();
     let spectral: Vec<DriveSummary> = if args.serial {
         first_job.iter().map(|&i| jobs[i].plan.spectral()).collect()
     } else {
@@ -389,30 +384,28 @@ fn sweep(
         let j = &jobs[i];
         let (_, profile, digest) = &profiles[job_profile[i]];
         let case = &cases[j.case];
-        let mut row = RunRow {
+        let (road, speed_kmh, seed) = (&roads[j.road].label, speeds[j.speed], j.plan.road.seed);
+        let simulated = match mcap_dir {
+            None => j.plan.run(profile, &mut NoObserver)?.0,
+            Some(dir) => {
+                let path = record_path(dir, &case.0, road, speed_kmh, seed);
+                super::drive::run_recorded(&j.plan, profile, &path)?
+            }
+        };
+        bar.inc(1);
+        Ok(RunRow {
             scenario: case.1.scenario,
             tire_set: case.0.clone(),
             name: case.1.name.clone(),
             front_tire: case.1.vehicle.tires.front.name.clone(),
             rear_tire: case.1.vehicle.tires.rear.name.clone(),
-            road: roads[j.road].label.clone(),
-            speed_kmh: speeds[j.speed],
-            seed: j.plan.road.seed,
+            road: road.clone(),
+            speed_kmh,
+            seed,
             road_digest: digest.clone(),
-            simulated: spectral[job_spectral[i]].clone(),
+            simulated,
             spectral: spectral[job_spectral[i]].clone(),
-        };
-        let summary = match mcap_dir {
-            None => j.plan.run(profile, &mut NoObserver)?.0,
-            Some(dir) => {
-                let path = record_path(dir, &row);
-                super::drive::run_recorded(&j.plan, profile, &path)?
-            }
-        };
-        row.simulated = summary;
-        bar.inc(1);
-        let _ = (j.seed, j.speed);
-        Ok(row)
+        })
     };
     let threads = if args.serial {
         1
@@ -1104,6 +1097,5 @@ pub fn run(args: CompareArgs) -> Result<()> {
         sweep.threads,
         out.display()
     );
-    let _: Option<Value> = None;
     Ok(())
 }
