@@ -1,148 +1,19 @@
 //! `ridesim road`: generate ISO 8608 two-track road profiles (CSV or ASAM OpenCRG) and analyse
 //! profiles (estimated class, Gd(n0), waviness, RMS, IRI, left/right coherence, PSD plot).
-//! [`RoadOptions`] and [`spec_from_options`] are shared with `ridesim drive` and `compare`.
 
-use crate::inputs::read_text;
-use crate::plot::psd::PsdFigure;
+use super::common::RoadOptions;
 use anyhow::{Context, Result, bail};
 use clap::{Args, Subcommand, ValueEnum};
 use ridesim_road::{
-    AmplitudeMode, AnalysisOptions, CoherenceModel, CrgFormat, Iso8608Class, ProfileAnalysis,
-    RoadSpec, TwoTrackProfile, analyze, generate,
+    AnalysisOptions, CoherenceModel, CrgFormat, ProfileAnalysis, RoadSpec, TwoTrackProfile,
+    analyze, generate,
 };
+use ridesim_sim::RoadSource;
+use ridesim_sim::case::read_text;
+use ridesim_sim::output::write_atomic;
+use ridesim_sim::plot::psd::PsdFigure;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
-
-/// Road options shared by `road generate`, `drive` and `compare` (flatten them with
-/// `#[command(flatten)]`). Flags: `--road`, `--class`, `--gd-n0-m3`, `--waviness`,
-/// `--length-m`, `--dx-m`, `--seed`, `--coherence`, `--amplitudes`, `--n-min-cycles-per-m`,
-/// `--n-max-cycles-per-m`, `--enveloping-length-m`. Flags override the road file's fields.
-#[derive(Args, Debug, Clone, Default)]
-pub struct RoadOptions {
-    /// Road specification JSON file (see roads/README.md).
-    #[arg(long, conflicts_with_all = ["class", "gd_n0_m3"])]
-    pub road: Option<PathBuf>,
-    /// ISO 8608 class A..H (class geometric mean Gd(n0), w = 2); default C when no road is given.
-    #[arg(long, conflicts_with = "gd_n0_m3")]
-    pub class: Option<String>,
-    /// Degree of roughness Gd(n0) at n0 = 0.1 cycles/m, m³ (instead of --class).
-    #[arg(long, allow_negative_numbers = true)]
-    pub gd_n0_m3: Option<f64>,
-    /// Waviness w, the PSD slope exponent (default 2).
-    #[arg(long, allow_negative_numbers = true)]
-    pub waviness: Option<f64>,
-    /// Road length, m (`road generate`: default the road file's, else 2000; `drive`: the drive length).
-    #[arg(long, allow_negative_numbers = true)]
-    pub length_m: Option<f64>,
-    /// Profile sample spacing, m (default 0.05).
-    #[arg(long, allow_negative_numbers = true)]
-    pub dx_m: Option<f64>,
-    /// Seed of the road realisation, an integer 0..=2^64-1 (default 1).
-    #[arg(long, allow_negative_numbers = true)]
-    pub seed: Option<String>,
-    /// Left/right coherence model: isotropic (default), ammon, full, independent.
-    #[arg(long)]
-    pub coherence: Option<String>,
-    /// Fourier amplitudes: rayleigh (Gaussian, default) or deterministic (exact variance).
-    #[arg(long)]
-    pub amplitudes: Option<String>,
-    /// Lower edge of the generated band, cycles/m (default 0.011, the ISO band).
-    #[arg(long, allow_negative_numbers = true)]
-    pub n_min_cycles_per_m: Option<f64>,
-    /// Upper edge of the generated band, cycles/m (default 2.83, the ISO band).
-    #[arg(long, allow_negative_numbers = true)]
-    pub n_max_cycles_per_m: Option<f64>,
-    /// Tire enveloping: moving average over this contact length, m (default off).
-    #[arg(long, allow_negative_numbers = true)]
-    pub enveloping_length_m: Option<f64>,
-}
-
-impl RoadOptions {
-    /// Whether the options name a road at all (a file, a class or a Gd(n0)).
-    pub fn names_a_road(&self) -> bool {
-        self.road.is_some() || self.class.is_some() || self.gd_n0_m3.is_some()
-    }
-}
-
-/// The validated road specification selected by the options: the road file or the class preset
-/// (class C when neither a file, a class nor a Gd(n0) is given), with every given flag applied.
-/// When `--length-m` is absent the length is the file's (or 2000 m): callers that need another
-/// length set `spec.length_m` and call `spec.validate()` again.
-///
-/// # Errors
-/// Unreadable or invalid road file; any invalid value (one line naming the field, value and unit).
-pub fn spec_from_options(opts: &RoadOptions) -> Result<RoadSpec> {
-    // Single values are checked under their flag names; `validate` then checks the combination.
-    for (flag, value, unit) in [
-        ("--gd-n0-m3", opts.gd_n0_m3, "m³"),
-        ("--waviness", opts.waviness, ""),
-        ("--length-m", opts.length_m, "m"),
-        ("--dx-m", opts.dx_m, "m"),
-        ("--n-min-cycles-per-m", opts.n_min_cycles_per_m, "cycles/m"),
-        ("--n-max-cycles-per-m", opts.n_max_cycles_per_m, "cycles/m"),
-        ("--enveloping-length-m", opts.enveloping_length_m, "m"),
-    ] {
-        if let Some(v) = value
-            && !(v.is_finite() && v > 0.0)
-        {
-            let sp = if unit.is_empty() { "" } else { " " };
-            bail!("{flag} must be > 0{sp}{unit}, got {v}{sp}{unit}");
-        }
-    }
-    let mut spec = match &opts.road {
-        Some(p) => RoadSpec::from_json(&read_text(p)?, &format!("road file {}", p.display()))?,
-        None => {
-            let class = match &opts.class {
-                Some(c) => c.parse::<Iso8608Class>()?,
-                None => Iso8608Class::C,
-            };
-            RoadSpec::class_preset(class)
-        }
-    };
-    if let Some(g) = opts.gd_n0_m3 {
-        spec.class = None;
-        spec.gd_n0_m3 = Some(g);
-    }
-    if let Some(w) = opts.waviness {
-        spec.waviness = w;
-    }
-    if let Some(l) = opts.length_m {
-        spec.length_m = l;
-    }
-    if let Some(dx) = opts.dx_m {
-        spec.dx_m = dx;
-    }
-    if let Some(seed) = &opts.seed {
-        spec.seed = parse_seed(seed)?;
-    }
-    if let Some(c) = &opts.coherence {
-        spec.coherence = c.parse::<CoherenceModel>()?;
-    }
-    if let Some(a) = &opts.amplitudes {
-        spec.amplitudes = a.parse::<AmplitudeMode>()?;
-    }
-    if let Some(n) = opts.n_min_cycles_per_m {
-        spec.n_min_cycles_per_m = n;
-    }
-    if let Some(n) = opts.n_max_cycles_per_m {
-        spec.n_max_cycles_per_m = n;
-    }
-    if let Some(b) = opts.enveloping_length_m {
-        spec.enveloping_length_m = Some(b);
-    }
-    spec.validate()?;
-    Ok(spec)
-}
-
-/// Parses `--seed` (an integer 0..=2^64-1), with a one-line error naming the flag.
-///
-/// # Errors
-/// Anything but a non-negative integer that fits in 64 bits.
-pub fn parse_seed(text: &str) -> Result<u64> {
-    text.trim().parse::<u64>().map_err(|_| {
-        anyhow::anyhow!("--seed must be an integer 0..=18446744073709551615, got `{text}`")
-    })
-}
 
 /// The default track width for the coherence: the paper vehicle's mean track, m.
 pub fn default_track_m() -> f64 {
@@ -294,7 +165,13 @@ fn run_generate(args: GenerateArgs) -> Result<()> {
     }
     let format = format_of(&args.out, args.format)?;
     let track_m = track_or_default(args.track_m)?;
-    let spec = spec_from_options(&args.road)?;
+    let spec = match args.road.source(true)? {
+        RoadSource::Generator { spec, .. } => spec,
+        RoadSource::Profile(p) => bail!(
+            "road generate needs a generator spec (--road FILE.json, --class or --gd-n0-m3): {} is a profile",
+            p.origin
+        ),
+    };
     let profile = generate(&spec, track_m)?;
     let bytes = match format {
         ProfileFormat::Csv => profile.to_csv().into_bytes(),
@@ -328,7 +205,7 @@ fn run_generate(args: GenerateArgs) -> Result<()> {
             profile.to_opencrg(track_m, f, &comment)?
         }
     };
-    crate::io::write_atomic(&args.out, &bytes)?;
+    write_atomic(&args.out, &bytes)?;
     let rms = |z: &[f64]| (z.iter().map(|v| v * v).sum::<f64>() / z.len() as f64).sqrt();
     println!(
         "wrote {}: {}, {} samples over {} m at dx {} m, seed {}, {} coherence (B = {track_m} m), {} amplitudes; RMS left {:.2} mm, right {:.2} mm (target {:.2} mm in the band)",
@@ -371,11 +248,11 @@ fn run_analyze(args: AnalyzeArgs) -> Result<()> {
     let a = analyze(&profile, &options).with_context(|| what.clone())?;
     if let Some(path) = &args.plot {
         let fig = PsdFigure::new(&a, &args.file.display().to_string());
-        crate::plot::save(path, &fig)?;
+        ridesim_sim::plot::save(path, &fig)?;
         eprintln!("ridesim: wrote PSD plot {}", path.display());
     }
     if let Some(path) = &args.psd_out {
-        crate::io::write_atomic(path, psd_csv(&a).as_bytes())?;
+        write_atomic(path, &psd_csv(&a)?)?;
         eprintln!("ridesim: wrote PSD table {}", path.display());
     }
     match args.format {
@@ -423,10 +300,18 @@ fn reference_coherency(
     )
 }
 
-/// The Welch spectra as CSV, one row per bin.
-fn psd_csv(a: &ProfileAnalysis) -> String {
+/// The Welch spectra as CSV, one row per bin (the `csv` crate).
+fn psd_csv(a: &ProfileAnalysis) -> Result<Vec<u8>> {
     let p = &a.psd;
-    let mut s = String::from("n_cycles_per_m,left_m3,right_m3,cross_re_m3,cross_im_m3,coherency\n");
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record([
+        "n_cycles_per_m",
+        "left_m3",
+        "right_m3",
+        "cross_re_m3",
+        "cross_im_m3",
+        "coherency",
+    ])?;
     for i in 0..p.n_cycles_per_m.len() {
         let den = (p.left_m3[i] * p.right_m3[i]).sqrt();
         let coh = if den > 0.0 {
@@ -434,18 +319,16 @@ fn psd_csv(a: &ProfileAnalysis) -> String {
         } else {
             f64::NAN
         };
-        let _ = writeln!(
-            s,
-            "{},{:e},{:e},{:e},{:e},{}",
-            p.n_cycles_per_m[i],
-            p.left_m3[i],
-            p.right_m3[i],
-            p.cross_re_m3[i],
-            p.cross_im_m3[i],
-            coh
-        );
+        w.write_record([
+            p.n_cycles_per_m[i].to_string(),
+            format!("{:e}", p.left_m3[i]),
+            format!("{:e}", p.right_m3[i]),
+            format!("{:e}", p.cross_re_m3[i]),
+            format!("{:e}", p.cross_im_m3[i]),
+            coh.to_string(),
+        ])?;
     }
-    s
+    Ok(w.into_inner()?)
 }
 
 fn e6(v: f64) -> String {

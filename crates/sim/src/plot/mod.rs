@@ -1,4 +1,4 @@
-//! Plot output shared by the commands. A figure implements [`Figure`] once, generic over the
+//! Plots: a figure implements [`Figure`] once, generic over the
 //! plotters backend, and [`save`] renders it as SVG or PNG (chosen by the file extension),
 //! atomically. PNG text uses the DejaVu Sans font embedded in the binary (assets/), so no system
 //! font is needed; SVG text is left to the viewer's sans-serif font.
@@ -7,14 +7,14 @@ pub mod chart;
 pub mod heatmap;
 pub mod psd;
 
-use anyhow::{Context, Result, bail};
+use crate::error::{SimError, SimResult};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
 use std::sync::Once;
 
 /// The embedded font used for PNG text (DejaVu Sans, see assets/DejaVu-LICENSE.txt).
-const FONT_TTF: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
+const FONT_TTF: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
 
 static REGISTER_FONT: Once = Once::new();
 
@@ -53,7 +53,10 @@ pub enum Format {
 }
 
 /// The format of `path` from its extension (`.svg` or `.png`).
-pub fn format_of(path: &Path) -> Result<Format> {
+///
+/// # Errors
+/// Any other extension.
+pub fn format_of(path: &Path) -> SimResult<Format> {
     match path
         .extension()
         .and_then(|e| e.to_str())
@@ -62,12 +65,22 @@ pub fn format_of(path: &Path) -> Result<Format> {
     {
         Some("svg") => Ok(Format::Svg),
         Some("png") => Ok(Format::Png),
-        _ => bail!("plot file {} must end in .svg or .png", path.display()),
+        _ => Err(SimError::Format {
+            what: format!("plot file {}", path.display()),
+            message: "must end in .svg or .png".into(),
+        }),
     }
 }
 
 /// Renders `fig` to `path` (SVG or PNG by extension), writing atomically.
-pub fn save(path: &Path, fig: &impl Figure) -> Result<()> {
+///
+/// # Errors
+/// An unknown extension, a drawing error or an unwritable path.
+pub fn save(path: &Path, fig: &impl Figure) -> SimResult<()> {
+    let draw_err = |e: String| SimError::Format {
+        what: format!("drawing {}", path.display()),
+        message: e,
+    };
     let size = fig.size();
     // Text layout (axis labels) needs font metrics for SVG too.
     register_font();
@@ -76,25 +89,26 @@ pub fn save(path: &Path, fig: &impl Figure) -> Result<()> {
             let mut text = String::new();
             {
                 let root = SVGBackend::with_string(&mut text, size).into_drawing_area();
-                fig.draw(&root)
-                    .map_err(|e| anyhow::anyhow!("drawing {}: {e}", path.display()))?;
-                root.present()
-                    .map_err(|e| anyhow::anyhow!("drawing {}: {e}", path.display()))?;
+                fig.draw(&root).map_err(|e| draw_err(e.to_string()))?;
+                root.present().map_err(|e| draw_err(e.to_string()))?;
             }
-            crate::io::write_atomic(path, text.as_bytes())
+            crate::output::write_atomic(path, text.as_bytes())
         }
         Format::Png => {
             register_font();
-            let tmp = crate::io::temp_path_for(path).with_extension("png");
-            let result = (|| -> Result<()> {
+            crate::output::check_output_folder(path)?;
+            let tmp = crate::output::temp_path_for(path).with_extension("png");
+            let result = (|| -> SimResult<()> {
                 let root = BitMapBackend::new(&tmp, size).into_drawing_area();
-                fig.draw(&root)
-                    .map_err(|e| anyhow::anyhow!("drawing {}: {e}", path.display()))?;
-                root.present()
-                    .map_err(|e| anyhow::anyhow!("writing {}: {e}", path.display()))?;
+                fig.draw(&root).map_err(|e| draw_err(e.to_string()))?;
+                root.present().map_err(|e| SimError::Format {
+                    what: format!("cannot write output file {}", path.display()),
+                    message: e.to_string(),
+                })?;
                 drop(root);
-                std::fs::rename(&tmp, path)
-                    .with_context(|| format!("cannot write output file {}", path.display()))
+                std::fs::rename(&tmp, path).map_err(|e| {
+                    SimError::io(format!("cannot write output file {}", path.display()), e)
+                })
             })();
             if result.is_err() {
                 let _ = std::fs::remove_file(&tmp);
@@ -131,7 +145,6 @@ pub fn viridis(t: f64) -> RGBColor {
 }
 
 /// A qualitative palette for series (tire sets): 12 distinct colours.
-#[allow(dead_code)] // used by the compare plots
 pub fn series_color(i: usize) -> RGBColor {
     const P: [(u8, u8, u8); 12] = [
         (31, 119, 180),

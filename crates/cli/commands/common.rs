@@ -1,0 +1,236 @@
+//! Options shared by several subcommands (solver, road, recording) and their conversion into
+//! the library's types. Parsing only: every check lives in the library.
+
+use anyhow::{Result, bail};
+use clap::{Args, ValueEnum};
+use ridesim_road::{AmplitudeMode, CoherenceModel, Iso8608Class};
+use ridesim_sim::{DriveSettings, RecordingOptions, RoadOverrides, RoadSource};
+use ridesim_solver::{Contact, Scheme};
+use std::path::PathBuf;
+
+/// Integrator choice on the command line.
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
+pub enum IntegratorArg {
+    /// Newmark-β (average acceleration by default).
+    Newmark,
+    /// Classical 4th-order Runge–Kutta.
+    Rk4,
+}
+
+/// Contact law on the command line.
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
+pub enum ContactArg {
+    /// Tire force may go negative (textbook linear model).
+    Linear,
+    /// The tire cannot pull; wheels may lift off.
+    Unilateral,
+}
+
+/// Options shared by `drive` and `compare`: the solver and the model.
+#[derive(Args, Debug, Clone)]
+pub struct SimOptions {
+    /// Time integrator.
+    #[arg(long, value_enum, default_value_t = IntegratorArg::Newmark)]
+    pub integrator: IntegratorArg,
+    /// Newmark γ (0.5 = no numerical damping).
+    #[arg(long, default_value_t = 0.5, allow_negative_numbers = true)]
+    pub newmark_gamma: f64,
+    /// Newmark β (0.25 = average acceleration, unconditionally stable).
+    #[arg(long, default_value_t = 0.25, allow_negative_numbers = true)]
+    pub newmark_beta: f64,
+    /// Time step, s.
+    #[arg(long, default_value_t = 0.001, allow_negative_numbers = true)]
+    pub dt_s: f64,
+    /// Tire contact law.
+    #[arg(long, value_enum, default_value_t = ContactArg::Unilateral)]
+    pub contact: ContactArg,
+    /// Settling time skipped by the statistics at the start, s.
+    #[arg(long, default_value_t = ridesim_solver::DEFAULT_SETTLING_S, allow_negative_numbers = true)]
+    pub settle_s: f64,
+    /// Leave the tire damping out of the model.
+    #[arg(long)]
+    pub no_tire_damping: bool,
+}
+
+impl SimOptions {
+    /// The library's drive settings.
+    pub fn settings(&self) -> DriveSettings {
+        DriveSettings {
+            scheme: match self.integrator {
+                IntegratorArg::Newmark => Scheme::Newmark {
+                    gamma: self.newmark_gamma,
+                    beta: self.newmark_beta,
+                },
+                IntegratorArg::Rk4 => Scheme::Rk4,
+            },
+            dt_s: self.dt_s,
+            contact: match self.contact {
+                ContactArg::Linear => Contact::Linear,
+                ContactArg::Unilateral => Contact::Unilateral,
+            },
+            settle_s: self.settle_s,
+            tire_damping: !self.no_tire_damping,
+        }
+    }
+}
+
+/// Road options shared by `road generate`, `drive` and `compare`. Flags override the road
+/// file's fields (generator specs only: a CSV or OpenCRG profile takes none of them).
+#[derive(Args, Debug, Clone, Default)]
+pub struct RoadOptions {
+    /// Road file: a generator spec (.json, see roads/README.md) or a profile (.csv with
+    /// s_m,left_m,right_m, or OpenCRG .crg).
+    #[arg(long, conflicts_with_all = ["class", "gd_n0_m3"])]
+    pub road: Option<PathBuf>,
+    /// ISO 8608 class A..H (class geometric mean Gd(n0), w = 2); default C when no road is given.
+    #[arg(long, conflicts_with = "gd_n0_m3")]
+    pub class: Option<String>,
+    /// Degree of roughness Gd(n0) at n0 = 0.1 cycles/m, m³ (instead of --class).
+    #[arg(long, allow_negative_numbers = true)]
+    pub gd_n0_m3: Option<f64>,
+    /// Waviness w, the PSD slope exponent (default 2).
+    #[arg(long, allow_negative_numbers = true)]
+    pub waviness: Option<f64>,
+    /// `road generate`: the road length, m (default the road file's, else 2000); `drive`: the
+    /// drive length (default 2000, or a road file's whole length).
+    #[arg(long, allow_negative_numbers = true)]
+    pub length_m: Option<f64>,
+    /// Profile sample spacing, m (default 0.05).
+    #[arg(long, allow_negative_numbers = true)]
+    pub dx_m: Option<f64>,
+    /// Seed of the road realisation, an integer 0..=2^64-1 (default 1).
+    #[arg(long, allow_negative_numbers = true)]
+    pub seed: Option<String>,
+    /// Left/right coherence model: isotropic (default), ammon, full, independent.
+    #[arg(long)]
+    pub coherence: Option<String>,
+    /// Fourier amplitudes: rayleigh (Gaussian, default) or deterministic (exact variance).
+    #[arg(long)]
+    pub amplitudes: Option<String>,
+    /// Lower edge of the generated band, cycles/m (default 0.011, the ISO band).
+    #[arg(long, allow_negative_numbers = true)]
+    pub n_min_cycles_per_m: Option<f64>,
+    /// Upper edge of the generated band, cycles/m (default 2.83, the ISO band).
+    #[arg(long, allow_negative_numbers = true)]
+    pub n_max_cycles_per_m: Option<f64>,
+    /// Tire enveloping: moving average over this contact length, m (default off).
+    #[arg(long, allow_negative_numbers = true)]
+    pub enveloping_length_m: Option<f64>,
+}
+
+/// Parses `--seed` (an integer 0..=2^64-1), with a one-line error naming the flag.
+///
+/// # Errors
+/// Anything but a non-negative integer that fits in 64 bits.
+pub fn parse_seed(flag: &str, text: &str) -> Result<u64> {
+    text.trim().parse::<u64>().map_err(|_| {
+        anyhow::anyhow!("{flag} must be an integer 0..=18446744073709551615, got `{text}`")
+    })
+}
+
+impl RoadOptions {
+    /// Whether the options name a road at all (a file, a class or a Gd(n0)).
+    pub fn names_a_road(&self) -> bool {
+        self.road.is_some() || self.class.is_some() || self.gd_n0_m3.is_some()
+    }
+
+    /// The overrides; `--length-m` is the road's length only when `length_is_road`.
+    pub fn overrides(&self, length_is_road: bool) -> Result<RoadOverrides> {
+        Ok(RoadOverrides {
+            gd_n0_m3: self.gd_n0_m3,
+            waviness: self.waviness,
+            length_m: if length_is_road { self.length_m } else { None },
+            dx_m: self.dx_m,
+            seed: self
+                .seed
+                .as_deref()
+                .map(|s| parse_seed("--seed", s))
+                .transpose()?,
+            coherence: self
+                .coherence
+                .as_deref()
+                .map(str::parse::<CoherenceModel>)
+                .transpose()?,
+            amplitudes: self
+                .amplitudes
+                .as_deref()
+                .map(str::parse::<AmplitudeMode>)
+                .transpose()?,
+            n_min_cycles_per_m: self.n_min_cycles_per_m,
+            n_max_cycles_per_m: self.n_max_cycles_per_m,
+            enveloping_length_m: self.enveloping_length_m,
+        })
+    }
+
+    /// The road source: the road file or the class preset (class C when nothing is given),
+    /// with the flags applied.
+    pub fn source(&self, length_is_road: bool) -> Result<RoadSource> {
+        let overrides = self.overrides(length_is_road)?;
+        overrides.check()?;
+        let base = match &self.road {
+            Some(p) => RoadSource::from_file(p, None)?,
+            None => {
+                let class = match &self.class {
+                    Some(c) => c.parse::<Iso8608Class>()?,
+                    None => Iso8608Class::C,
+                };
+                RoadSource::class(class)
+            }
+        };
+        Ok(base.with_overrides(&overrides)?)
+    }
+}
+
+/// Recording options of `ridesim drive`.
+#[derive(Args, Debug, Clone, Default)]
+pub struct RecordArgs {
+    /// Record the drive to this MCAP file (for Foxglove; see docs/foxglove.md).
+    #[arg(long, value_name = "FILE")]
+    pub mcap: Option<PathBuf>,
+    /// Write the time history (every step, or every --record-rate-hz sample) to this CSV file.
+    #[arg(long, value_name = "FILE.csv")]
+    pub timeseries: Option<PathBuf>,
+    /// Rate of the MCAP signal topics /body and /wheel/* and of the --timeseries rows, Hz
+    /// [default: the simulation rate 1/dt].
+    #[arg(long, value_name = "HZ", allow_negative_numbers = true)]
+    pub record_rate_hz: Option<f64>,
+    /// Rate of the 3D topics /tf and /scene, Hz [default: 60, or the simulation rate if lower].
+    #[arg(
+        long,
+        value_name = "HZ",
+        requires = "mcap",
+        allow_negative_numbers = true
+    )]
+    pub scene_rate_hz: Option<f64>,
+    /// Overwrite an existing MCAP or time-series file.
+    #[arg(long)]
+    pub force: bool,
+    /// Fail once the MCAP file would exceed this many bytes (tests simulate a full disk with it).
+    #[arg(long, value_name = "BYTES", hide = true)]
+    pub mcap_max_bytes: Option<u64>,
+}
+
+impl RecordArgs {
+    /// Checks the flags that need an output file.
+    pub fn check(&self) -> Result<()> {
+        let any = self.mcap.is_some() || self.timeseries.is_some();
+        if !any && self.record_rate_hz.is_some() {
+            bail!("--record-rate-hz needs --mcap FILE or --timeseries FILE.csv");
+        }
+        if !any && self.force {
+            bail!("--force needs --mcap FILE or --timeseries FILE.csv");
+        }
+        Ok(())
+    }
+
+    /// The MCAP recording options, if recording.
+    pub fn recording(&self) -> Option<RecordingOptions> {
+        self.mcap.as_ref().map(|p| RecordingOptions {
+            path: p.clone(),
+            record_rate_hz: self.record_rate_hz,
+            scene_rate_hz: self.scene_rate_hz,
+            overwrite: self.force,
+            max_bytes: self.mcap_max_bytes,
+        })
+    }
+}

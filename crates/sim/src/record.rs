@@ -1,0 +1,371 @@
+//! Recording a drive to MCAP for Foxglove: [`McapRecording`] is an observer that turns each
+//! step into the recorder's frames (`/tf` and `/scene` at the scene rate, `/body` and
+//! `/wheel/*` at the signal rate), written to a temporary file that [`McapRecording::finish`]
+//! completes (metadata, attachments, summary) and renames into place. A cancelled
+//! [`CancelToken`] stops the drive, and the file is still finished with what was simulated.
+
+use crate::CancelToken;
+use crate::cancel::TemporaryGuard;
+use crate::drive::{Drive, DriveOutcome};
+use crate::error::{SimError, SimResult};
+use ridesim_model::{Corners, Wheel};
+use ridesim_record::{
+    BASE_TIME_NS, BodyFrame, FileRecorder, PoseFrame, RecorderOptions, RoadSurface,
+    VehicleGeometry, WheelFrame,
+};
+use ridesim_road::TwoTrackProfile;
+use ridesim_solver::{Flow, Observer, ObserverError, StepSample, WkFilter};
+use serde_json::Value;
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+/// Default rate of the 3D topics, Hz.
+pub const DEFAULT_SCENE_RATE_HZ: f64 = 60.0;
+/// Spacing of the road points drawn in `/scene`, m (at least; the profile's own spacing if larger).
+const SCENE_ROAD_DX_M: f64 = 0.1;
+
+/// Where and how to record.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct RecordingOptions {
+    /// The MCAP file.
+    pub path: PathBuf,
+    /// Rate of `/body` and `/wheel/*`, Hz (default: the simulation rate 1/dt).
+    pub record_rate_hz: Option<f64>,
+    /// Rate of `/tf` and `/scene`, Hz (default [`DEFAULT_SCENE_RATE_HZ`], or the simulation
+    /// rate if lower).
+    pub scene_rate_hz: Option<f64>,
+    /// Replace an existing file.
+    pub overwrite: bool,
+    /// Fail once the file would exceed this many bytes (tests simulate a full disk with it).
+    pub max_bytes: Option<u64>,
+}
+
+/// Picks steps at a given rate: step 0, then each step where ⌊t · rate⌋ advances.
+#[derive(Clone, Copy, Debug)]
+pub struct Decimator {
+    dt_times_rate: f64,
+    last_tick: Option<u64>,
+}
+
+impl Decimator {
+    /// Steps of `dt_s` sampled at `rate_hz`.
+    pub fn new(dt_s: f64, rate_hz: f64) -> Self {
+        Decimator {
+            dt_times_rate: dt_s * rate_hz,
+            last_tick: None,
+        }
+    }
+
+    /// Whether `step` is one to keep (call once per step, in order).
+    pub fn due(&mut self, step: u64) -> bool {
+        let tick = (step as f64 * self.dt_times_rate + 1e-9).floor() as u64;
+        if self.last_tick == Some(tick) {
+            false
+        } else {
+            self.last_tick = Some(tick);
+            true
+        }
+    }
+}
+
+/// Checks a sampling rate against the simulation rate 1/dt.
+///
+/// # Errors
+/// A rate ≤ 0, not finite, or above the simulation rate, naming `option`.
+pub fn check_rate(option: &str, rate_hz: f64, dt_s: f64) -> SimResult<f64> {
+    let sim_rate_hz = 1.0 / dt_s;
+    // A little slack: 1/dt may not be exactly representable.
+    if !(rate_hz.is_finite() && rate_hz > 0.0 && rate_hz <= sim_rate_hz * (1.0 + 1e-9)) {
+        return Err(SimError::invalid(
+            option,
+            format!(
+                "must be > 0 Hz and at most the simulation rate {sim_rate_hz} Hz (1/dt), got {rate_hz} Hz"
+            ),
+        ));
+    }
+    Ok(rate_hz)
+}
+
+/// Metadata records and attachments written at the end.
+#[derive(Debug)]
+struct Pending {
+    metadata: Vec<(&'static str, BTreeMap<String, String>)>,
+    attachments: Vec<(&'static str, Vec<u8>)>,
+}
+
+/// Records every step it observes into an MCAP file.
+pub struct McapRecording {
+    file: FileRecorder,
+    wk: WkFilter,
+    signals: Decimator,
+    scene: Decimator,
+    /// World x of the CG at step 0, m (world x = road profile distance).
+    cg_start_x_m: f64,
+    observed: u64,
+    stopped: bool,
+    pending: Pending,
+    cancel: Option<CancelToken>,
+    _guard: Option<TemporaryGuard>,
+}
+
+fn log_time_ns(sample: &StepSample) -> u64 {
+    BASE_TIME_NS + (sample.t_s * 1e9).round() as u64
+}
+
+/// Flattens a JSON object into metadata strings (strings as they are, other values as JSON).
+pub fn settings_metadata(v: &Value) -> BTreeMap<String, String> {
+    let mut m = BTreeMap::new();
+    if let Value::Object(o) = v {
+        for (k, v) in o {
+            let s = match v {
+                Value::String(s) => s.clone(),
+                v => v.to_string(),
+            };
+            m.insert(k.clone(), s);
+        }
+    }
+    m
+}
+
+impl McapRecording {
+    /// Starts recording `drive` over `profile`. The file is written under a temporary name in
+    /// the same folder (registered with `cancel`, so an abort can remove it).
+    ///
+    /// # Errors
+    /// A rate ≤ 0 or above the simulation rate, an existing file without `overwrite`, an
+    /// unwritable path.
+    pub fn start(
+        options: &RecordingOptions,
+        drive: &Drive,
+        profile: &TwoTrackProfile,
+        cancel: Option<&CancelToken>,
+    ) -> SimResult<McapRecording> {
+        let dt_s = drive.settings.dt_s;
+        let sim_rate_hz = 1.0 / dt_s;
+        let record_rate_hz = match options.record_rate_hz {
+            Some(r) => check_rate("record_rate_hz", r, dt_s)?,
+            None => sim_rate_hz,
+        };
+        let scene_rate_hz = match options.scene_rate_hz {
+            Some(r) => check_rate("scene_rate_hz", r, dt_s)?,
+            None => DEFAULT_SCENE_RATE_HZ.min(sim_rate_hz),
+        };
+        let model = &drive.model;
+        let rear_x_m = model.corners[Wheel::RL].x_m;
+        let road = RoadSurface {
+            dx_m: profile.dx_m,
+            start_x_m: 0.0,
+            left_m: profile.left_m.clone(),
+            right_m: profile.right_m.clone(),
+            left_y_m: model.corners[Wheel::FL].y_m,
+            right_y_m: model.corners[Wheel::FR].y_m,
+        }
+        .decimated(SCENE_ROAD_DX_M);
+        let rec_options = RecorderOptions::new().byte_limit(options.max_bytes);
+        let geometry = VehicleGeometry::passenger_car(model.corners.map(|_, c| [c.x_m, c.y_m]));
+        let file = FileRecorder::create(
+            &options.path,
+            options.overwrite,
+            &rec_options,
+            geometry,
+            road,
+        )?;
+        let guard = cancel.map(|c| c.track_temporary(file.temp_path()));
+        let rear_axle_start_m = 0.0;
+        let recording: BTreeMap<String, String> = [
+            ("base_time_ns", BASE_TIME_NS.to_string()),
+            (
+                "time_base",
+                "log time = 1 s + simulation time (integer ns); JSON timestamps equal log times"
+                    .to_string(),
+            ),
+            ("dt_s", dt_s.to_string()),
+            ("steps", drive.steps.to_string()),
+            ("simulation_rate_hz", sim_rate_hz.to_string()),
+            ("record_rate_hz", record_rate_hz.to_string()),
+            ("scene_rate_hz", scene_rate_hz.to_string()),
+            ("speed_m_per_s", drive.speed_m_per_s.to_string()),
+            ("rear_axle_start_m", rear_axle_start_m.to_string()),
+            (
+                "frames",
+                "world (x along the road = profile distance, z up) -> body (CG) -> wheel_fl, wheel_fr, wheel_rl, wheel_rr"
+                    .to_string(),
+            ),
+        ]
+        .into_iter()
+        .map(|(k, v)| (k.to_string(), v))
+        .collect();
+        let encode = |what: &str, r: serde_json::Result<Vec<u8>>| {
+            r.map_err(|e| SimError::Format {
+                what: format!("encoding the {what}"),
+                message: e.to_string(),
+            })
+        };
+        let vehicle_json = encode("vehicle", serde_json::to_vec_pretty(&drive.case.vehicle))?;
+        let road_json = match drive.road.spec() {
+            Some(spec) => encode("road", serde_json::to_vec_pretty(spec))?,
+            None => encode("road", serde_json::to_vec_pretty(&drive.road.to_json()))?,
+        };
+        // Metadata and attachments close the current chunk, so they are written by `finish`,
+        // after the messages: one chunk sequence, no empty chunk at the start.
+        let pending = Pending {
+            metadata: vec![
+                ("settings", settings_metadata(&drive.settings_json())),
+                ("recording", recording),
+            ],
+            attachments: vec![("vehicle.json", vehicle_json), ("road.json", road_json)],
+        };
+        Ok(McapRecording {
+            file,
+            wk: WkFilter::new(dt_s),
+            signals: Decimator::new(dt_s, record_rate_hz),
+            scene: Decimator::new(dt_s, scene_rate_hz),
+            cg_start_x_m: rear_axle_start_m - rear_x_m,
+            observed: 0,
+            stopped: false,
+            pending,
+            cancel: cancel.cloned(),
+            _guard: guard,
+        })
+    }
+
+    /// Whether the recording stopped the drive early (cancelled).
+    pub fn stopped(&self) -> bool {
+        self.stopped
+    }
+
+    fn record(&mut self, s: &StepSample) -> ridesim_record::RecordResult<()> {
+        let wk = self.wk.filter(s.body.heave_acc_m_per_s2);
+        let t = log_time_ns(s);
+        if self.scene.due(s.step) {
+            let pose = PoseFrame {
+                x_m: self.cg_start_x_m + s.distance_m,
+                heave_m: s.body.heave_m,
+                roll_rad: s.body.roll_rad,
+                pitch_rad: s.body.pitch_rad,
+                wheel_hop_m: s.wheels.map(|_, w| w.hop_m),
+            };
+            self.file.recorder().write_pose(t, &pose)?;
+        }
+        if self.signals.due(s.step) {
+            let b = &s.body;
+            let body = BodyFrame {
+                t_s: s.t_s,
+                distance_m: s.distance_m,
+                heave_m: b.heave_m,
+                roll_rad: b.roll_rad,
+                pitch_rad: b.pitch_rad,
+                heave_rate_m_per_s: b.heave_rate_m_per_s,
+                roll_rate_rad_per_s: b.roll_rate_rad_per_s,
+                pitch_rate_rad_per_s: b.pitch_rate_rad_per_s,
+                heave_acc_m_per_s2: b.heave_acc_m_per_s2,
+                roll_acc_rad_per_s2: b.roll_acc_rad_per_s2,
+                pitch_acc_rad_per_s2: b.pitch_acc_rad_per_s2,
+                heave_acc_wk_m_per_s2: wk,
+            };
+            let wheels: Corners<WheelFrame> = s.wheels.map(|_, w| WheelFrame {
+                hop_m: w.hop_m,
+                hop_rate_m_per_s: w.hop_rate_m_per_s,
+                road_m: w.road_m,
+                body_corner_m: w.body_corner_m,
+                suspension_travel_m: w.suspension_travel_m,
+                tire_deflection_m: w.tire_deflection_m,
+                tire_load_n: w.tire_load_n,
+                dynamic_load_n: w.dynamic_load_n,
+                in_contact: w.in_contact,
+            });
+            self.file.recorder().write_signals(t, &body, &wheels)?;
+        }
+        Ok(())
+    }
+
+    /// Finishes the file: writes the `summary` metadata (the fields of `summary`, e.g.
+    /// [`Drive::summary_json`]), the settings, attachments, MCAP summary and footer, and
+    /// renames it into place.
+    ///
+    /// # Errors
+    /// Any write error (disk full, ...); no file is then left at the target path.
+    pub fn finish(self, summary: &Value) -> SimResult<()> {
+        let McapRecording {
+            mut file,
+            observed,
+            stopped,
+            pending,
+            _guard,
+            ..
+        } = self;
+        let mut meta: BTreeMap<String, String> = match summary {
+            Value::Object(o) => o.iter().map(|(k, v)| (k.clone(), v.to_string())).collect(),
+            _ => BTreeMap::new(),
+        };
+        meta.insert("steps_recorded".into(), observed.to_string());
+        meta.insert("interrupted".into(), stopped.to_string());
+        let rec = file.recorder();
+        for (name, m) in &pending.metadata {
+            rec.write_metadata(name, m)?;
+        }
+        rec.write_metadata("summary", &meta)?;
+        for (name, data) in &pending.attachments {
+            rec.attach(BASE_TIME_NS, name, "application/json", data)?;
+        }
+        file.finish()?;
+        Ok(())
+    }
+}
+
+impl Observer for McapRecording {
+    fn observe(&mut self, sample: &StepSample) -> Result<Flow, ObserverError> {
+        if self.stopped || self.cancel.as_ref().is_some_and(CancelToken::is_cancelled) {
+            self.stopped = true;
+            return Ok(Flow::Stop);
+        }
+        self.record(sample)?;
+        self.observed += 1;
+        Ok(Flow::Continue)
+    }
+}
+
+impl Drive {
+    /// Runs the drive while recording it to MCAP (with `extra` observing too), and finishes the
+    /// file with the drive's summary JSON and `spectral` if given.
+    ///
+    /// # Errors
+    /// As [`McapRecording::start`], [`Drive::run`] and [`McapRecording::finish`].
+    pub fn run_recorded(
+        &self,
+        profile: &TwoTrackProfile,
+        options: &RecordingOptions,
+        extra: &mut dyn Observer,
+        cancel: Option<&CancelToken>,
+    ) -> SimResult<DriveOutcome> {
+        let mut rec = McapRecording::start(options, self, profile, cancel)?;
+        let outcome = {
+            let mut tee = ridesim_solver::Tee(&mut rec, extra);
+            self.run(profile, &mut tee, cancel)?
+        };
+        rec.finish(&self.summary_json(&outcome, None))?;
+        Ok(outcome)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn decimator_keeps_the_rate() {
+        let mut d = Decimator::new(0.001, 60.0);
+        let n = (0..10_000).filter(|&k| d.due(k)).count();
+        assert_eq!(n, 600);
+        let mut d = Decimator::new(0.001, 1000.0);
+        assert_eq!((0..1000).filter(|&k| d.due(k)).count(), 1000);
+    }
+
+    #[test]
+    fn rates_are_checked_with_their_units() {
+        let e = check_rate("record_rate_hz", 2000.0, 0.001).unwrap_err();
+        assert!(e.to_string().contains("1000 Hz"), "{e}");
+        assert!(check_rate("x", f64::NAN, 0.001).is_err());
+        assert!(check_rate("x", -5.0, 0.001).is_err());
+    }
+}
