@@ -207,7 +207,8 @@ fn ctrl_c_finishes_a_complete_file() {
     assert!(status.success());
     let out = child.wait_with_output().unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(0), "{stderr}");
+    // Interrupted: exit 130, but the file is complete and says so.
+    assert_eq!(out.status.code(), Some(130), "{stderr}");
     assert!(stderr.contains("interrupted"), "{stderr}");
     assert_eq!(files_in(&dir), ["long.mcap"]);
     let (counts, meta) = read(&path);

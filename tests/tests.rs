@@ -17,3 +17,5 @@ mod road;
 mod cli_road;
 // `ridesim drive --mcap` and `ridesim inspect` end to end (MCAP recorder).
 mod cli_mcap;
+// Drives over any road: road files at every speed, CSV/OpenCRG profiles, time series.
+mod cli_any_road;
