@@ -15,7 +15,7 @@
 //! See docs/model.md for the derivation and every entry written out.
 
 use crate::error::{ModelError, ModelResult};
-use crate::params::VehicleParams;
+use crate::params::{VehicleParams, check_finite, non_negative, positive};
 use crate::wheel::{Axle, Corners, Dof, Side, Wheel};
 use nalgebra::{SMatrix, SVector};
 use serde::{Deserialize, Serialize};
@@ -80,6 +80,60 @@ pub struct BodySpec {
     pub front_anti_roll_bar_n_m_per_rad: f64,
     /// Rear anti-roll bar torsional rate, N·m/rad.
     pub rear_anti_roll_bar_n_m_per_rad: f64,
+}
+
+impl BodySpec {
+    /// Checks the body values: sprung mass and inertias finite and > 0, anti-roll bars finite
+    /// and ≥ 0.
+    ///
+    /// # Errors
+    /// [`ModelError::InvalidParameter`] naming `body.<field>`, the value and the unit.
+    pub fn validate(&self) -> ModelResult<()> {
+        positive("body.sprung_mass_kg", self.sprung_mass_kg, "kg")?;
+        positive("body.roll_inertia_kg_m2", self.roll_inertia_kg_m2, "kg·m²")?;
+        positive(
+            "body.pitch_inertia_kg_m2",
+            self.pitch_inertia_kg_m2,
+            "kg·m²",
+        )?;
+        non_negative(
+            "body.front_anti_roll_bar_n_m_per_rad",
+            self.front_anti_roll_bar_n_m_per_rad,
+            "N·m/rad",
+        )?;
+        non_negative(
+            "body.rear_anti_roll_bar_n_m_per_rad",
+            self.rear_anti_roll_bar_n_m_per_rad,
+            "N·m/rad",
+        )
+    }
+}
+
+impl CornerSpec {
+    /// Checks the corner values: position finite, unsprung mass, spring rate and tire stiffness
+    /// finite and > 0, damper and tire damping finite and ≥ 0.
+    ///
+    /// # Errors
+    /// [`ModelError::InvalidParameter`] naming `corners.<wheel>.<field>` (e.g.
+    /// `corners.fl.spring_n_per_m`), the value and the unit.
+    pub fn validate(&self, wheel: Wheel) -> ModelResult<()> {
+        let field = |name: &str| format!("corners.{}.{name}", wheel.key());
+        check_finite(&field("x_m"), self.x_m, "m")?;
+        check_finite(&field("y_m"), self.y_m, "m")?;
+        positive(&field("unsprung_mass_kg"), self.unsprung_mass_kg, "kg")?;
+        positive(&field("spring_n_per_m"), self.spring_n_per_m, "N/m")?;
+        non_negative(&field("damper_n_s_per_m"), self.damper_n_s_per_m, "N·s/m")?;
+        positive(
+            &field("tire_stiffness_n_per_m"),
+            self.tire_stiffness_n_per_m,
+            "N/m",
+        )?;
+        non_negative(
+            &field("tire_damping_n_s_per_m"),
+            self.tire_damping_n_s_per_m,
+            "N·s/m",
+        )
+    }
 }
 
 /// The assembled linear 7-DOF model.
@@ -159,10 +213,19 @@ impl Model {
 
     /// Builds the model from explicit corner data (general positions, not necessarily symmetric).
     ///
+    /// The body and corner values are checked like [`VehicleParams::validate`] does: masses,
+    /// inertias, spring rates and tire stiffnesses finite and > 0, dampers, tire damping and
+    /// anti-roll bars finite and ≥ 0, positions finite.
+    ///
     /// # Errors
-    /// [`ModelError::Numerical`] if the stiffness matrix is not positive definite, or
-    /// [`ModelError::InvalidParameter`] if a track width (y_left − y_right) is not positive.
+    /// [`ModelError::InvalidParameter`] naming the first value out of range (`body.<field>` or
+    /// `corners.<wheel>.<field>`) or a track width (y_left − y_right) that is not positive, or
+    /// [`ModelError::Numerical`] if the stiffness matrix is not positive definite.
     pub fn from_corners(body: BodySpec, corners: Corners<CornerSpec>) -> ModelResult<Self> {
+        body.validate()?;
+        for (w, c) in corners.iter() {
+            c.validate(w)?;
+        }
         let mut mass = Mat7::zeros();
         mass[(Dof::Heave.index(), Dof::Heave.index())] = body.sprung_mass_kg;
         mass[(Dof::Roll.index(), Dof::Roll.index())] = body.roll_inertia_kg_m2;
@@ -376,6 +439,134 @@ mod tests {
         assert_relative_eq!(m.static_tire_load_n[Wheel::RL], rear, max_relative = 1e-10);
         let sum: f64 = m.static_tire_load_n.0.iter().sum();
         assert_relative_eq!(sum, m.total_weight_n(), max_relative = 1e-12);
+    }
+
+    #[test]
+    fn from_corners_refuses_non_physical_values() {
+        let base = paper();
+        // (name, setter, unit, lowest allowed value: None = any finite value).
+        type Corner = fn(&mut CornerSpec, f64);
+        let corner_fields: [(&str, Corner, &str, Option<f64>); 7] = [
+            ("x_m", |c, v| c.x_m = v, "m", None),
+            ("y_m", |c, v| c.y_m = v, "m", None),
+            (
+                "unsprung_mass_kg",
+                |c, v| c.unsprung_mass_kg = v,
+                "kg",
+                Some(f64::MIN_POSITIVE),
+            ),
+            (
+                "spring_n_per_m",
+                |c, v| c.spring_n_per_m = v,
+                "N/m",
+                Some(f64::MIN_POSITIVE),
+            ),
+            (
+                "damper_n_s_per_m",
+                |c, v| c.damper_n_s_per_m = v,
+                "N·s/m",
+                Some(0.0),
+            ),
+            (
+                "tire_stiffness_n_per_m",
+                |c, v| c.tire_stiffness_n_per_m = v,
+                "N/m",
+                Some(f64::MIN_POSITIVE),
+            ),
+            (
+                "tire_damping_n_s_per_m",
+                |c, v| c.tire_damping_n_s_per_m = v,
+                "N·s/m",
+                Some(0.0),
+            ),
+        ];
+        for (name, set, unit, lowest) in corner_fields {
+            let mut bad = vec![f64::NAN, f64::INFINITY, f64::NEG_INFINITY];
+            match lowest {
+                Some(0.0) => bad.push(-1.0),
+                Some(_) => bad.extend([-1.0, 0.0]),
+                None => {}
+            }
+            for value in bad {
+                let mut corners = base.corners;
+                set(&mut corners[Wheel::RR], value);
+                let e = Model::from_corners(base.body, corners)
+                    .unwrap_err()
+                    .to_string();
+                let field = format!("corners.rr.{name} must be ");
+                assert!(e.starts_with(&field), "{e}");
+                assert!(e.ends_with(&format!("got {value} {unit}")), "{e}");
+            }
+        }
+        // Damping may be zero but not negative; positions may be negative.
+        let mut corners = base.corners;
+        corners[Wheel::FL].damper_n_s_per_m = -1.0;
+        let e = Model::from_corners(base.body, corners)
+            .unwrap_err()
+            .to_string();
+        assert_eq!(e, "corners.fl.damper_n_s_per_m must be >= 0, got -1 N·s/m");
+        type Body = fn(&mut BodySpec, f64);
+        let body_fields: [(&str, Body, &str, bool); 5] = [
+            ("sprung_mass_kg", |b, v| b.sprung_mass_kg = v, "kg", false),
+            (
+                "roll_inertia_kg_m2",
+                |b, v| b.roll_inertia_kg_m2 = v,
+                "kg·m²",
+                false,
+            ),
+            (
+                "pitch_inertia_kg_m2",
+                |b, v| b.pitch_inertia_kg_m2 = v,
+                "kg·m²",
+                false,
+            ),
+            (
+                "front_anti_roll_bar_n_m_per_rad",
+                |b, v| b.front_anti_roll_bar_n_m_per_rad = v,
+                "N·m/rad",
+                true,
+            ),
+            (
+                "rear_anti_roll_bar_n_m_per_rad",
+                |b, v| b.rear_anti_roll_bar_n_m_per_rad = v,
+                "N·m/rad",
+                true,
+            ),
+        ];
+        for (name, set, unit, zero_ok) in body_fields {
+            let mut bad = vec![f64::NAN, f64::NEG_INFINITY, -2.0];
+            if !zero_ok {
+                bad.push(0.0);
+            }
+            for value in bad {
+                let mut body = base.body;
+                set(&mut body, value);
+                let e = Model::from_corners(body, base.corners)
+                    .unwrap_err()
+                    .to_string();
+                assert!(e.starts_with(&format!("body.{name} must be ")), "{e}");
+                assert!(e.ends_with(&format!("got {value} {unit}")), "{e}");
+            }
+        }
+        // A right wheel left of the left wheel: a negative track.
+        let mut corners = base.corners;
+        corners[Wheel::RL].y_m = -1.0;
+        let e = Model::from_corners(base.body, corners)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("rear track (y_left - y_right) must be > 0, got"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn from_corners_of_valid_data_is_model_new_bit_for_bit() {
+        let m = paper();
+        let again = Model::from_corners(m.body, m.corners).unwrap();
+        assert_eq!(again.stiffness, m.stiffness);
+        assert_eq!(again.damping, m.damping);
+        assert_eq!(again.static_deflection, m.static_deflection);
     }
 
     #[test]

@@ -284,3 +284,186 @@ pub fn tires_from_json(text: &str, what: &str) -> ModelResult<Vec<Tire>> {
     }
     Ok(tires)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::{Model, ModelOptions};
+    use crate::presets::paper_vehicle;
+
+    type Field = (
+        &'static str,
+        fn(&mut VehicleParams) -> &mut f64,
+        &'static str,
+        bool,
+    );
+
+    /// Every numeric field: its name in errors, an accessor, its unit and whether 0 is allowed.
+    const FIELDS: &[Field] = &[
+        ("sprung_mass_kg", |p| &mut p.sprung_mass_kg, "kg", false),
+        (
+            "roll_inertia_kg_m2",
+            |p| &mut p.roll_inertia_kg_m2,
+            "kg·m²",
+            false,
+        ),
+        (
+            "pitch_inertia_kg_m2",
+            |p| &mut p.pitch_inertia_kg_m2,
+            "kg·m²",
+            false,
+        ),
+        (
+            "front_unsprung_mass_kg",
+            |p| &mut p.front_unsprung_mass_kg,
+            "kg",
+            false,
+        ),
+        (
+            "rear_unsprung_mass_kg",
+            |p| &mut p.rear_unsprung_mass_kg,
+            "kg",
+            false,
+        ),
+        (
+            "cg_to_front_axle_m",
+            |p| &mut p.cg_to_front_axle_m,
+            "m",
+            false,
+        ),
+        (
+            "cg_to_rear_axle_m",
+            |p| &mut p.cg_to_rear_axle_m,
+            "m",
+            false,
+        ),
+        ("front_track_m", |p| &mut p.front_track_m, "m", false),
+        ("rear_track_m", |p| &mut p.rear_track_m, "m", false),
+        (
+            "front_spring_n_per_m",
+            |p| &mut p.front_spring_n_per_m,
+            "N/m",
+            false,
+        ),
+        (
+            "rear_spring_n_per_m",
+            |p| &mut p.rear_spring_n_per_m,
+            "N/m",
+            false,
+        ),
+        (
+            "front_damper_n_s_per_m",
+            |p| &mut p.front_damper_n_s_per_m,
+            "N·s/m",
+            true,
+        ),
+        (
+            "rear_damper_n_s_per_m",
+            |p| &mut p.rear_damper_n_s_per_m,
+            "N·s/m",
+            true,
+        ),
+        (
+            "front_anti_roll_bar_n_m_per_rad",
+            |p| &mut p.front_anti_roll_bar_n_m_per_rad,
+            "N·m/rad",
+            true,
+        ),
+        (
+            "rear_anti_roll_bar_n_m_per_rad",
+            |p| &mut p.rear_anti_roll_bar_n_m_per_rad,
+            "N·m/rad",
+            true,
+        ),
+        (
+            "tires.front.vertical_stiffness_n_per_m",
+            |p| &mut p.tires.front.vertical_stiffness_n_per_m,
+            "N/m",
+            false,
+        ),
+        (
+            "tires.front.damping_n_s_per_m",
+            |p| &mut p.tires.front.damping_n_s_per_m,
+            "N·s/m",
+            true,
+        ),
+        (
+            "tires.front.pressure_pa",
+            |p| &mut p.tires.front.pressure_pa,
+            "Pa",
+            true,
+        ),
+        (
+            "tires.rear.vertical_stiffness_n_per_m",
+            |p| &mut p.tires.rear.vertical_stiffness_n_per_m,
+            "N/m",
+            false,
+        ),
+        (
+            "tires.rear.damping_n_s_per_m",
+            |p| &mut p.tires.rear.damping_n_s_per_m,
+            "N·s/m",
+            true,
+        ),
+        (
+            "tires.rear.pressure_pa",
+            |p| &mut p.tires.rear.pressure_pa,
+            "Pa",
+            true,
+        ),
+    ];
+
+    #[test]
+    fn every_numeric_field_is_checked() {
+        // 21 numeric fields: 16 of the vehicle, 3 of each tire minus the non-numeric ones.
+        assert_eq!(FIELDS.len(), 21);
+        for &(name, get, unit, zero_ok) in FIELDS {
+            let mut bad = vec![f64::NAN, f64::INFINITY, f64::NEG_INFINITY, -1.0];
+            if !zero_ok {
+                bad.push(0.0);
+            }
+            for value in bad {
+                let mut p = paper_vehicle();
+                *get(&mut p) = value;
+                let e = p.validate().unwrap_err();
+                let ModelError::InvalidParameter { field, unit: u, .. } = &e else {
+                    panic!("{name} = {value}: {e:?}")
+                };
+                assert_eq!((field.as_str(), *u), (name, unit), "{e}");
+                let text = e.to_string();
+                assert!(
+                    text.starts_with(&format!("{name} must be "))
+                        && text.ends_with(&format!("got {value} {unit}"))
+                        && !text.contains('\n'),
+                    "{text}"
+                );
+                // Model::new refuses it with the same error.
+                let e2 = Model::new(&p, ModelOptions::default()).unwrap_err();
+                assert_eq!(e2.to_string(), text);
+            }
+            // Zero where allowed, and any positive value, pass.
+            let mut p = paper_vehicle();
+            *get(&mut p) = if zero_ok { 0.0 } else { 1.0 };
+            p.validate().unwrap();
+        }
+    }
+
+    #[test]
+    fn bad_values_in_json_name_the_field() {
+        let mut v: serde_json::Value = serde_json::from_str(crate::PAPER_VEHICLE_JSON).unwrap();
+        v["tires"]["rear"]["vertical_stiffness_n_per_m"] = (-5.0).into();
+        let e = VehicleParams::from_json(&v.to_string(), "car.json")
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            e,
+            "tires.rear.vertical_stiffness_n_per_m must be > 0, got -5 N/m"
+        );
+        let tires = r#"[{"name": "t", "size": "s", "construction": "conventional",
+            "pressure_pa": 2e5, "vertical_stiffness_n_per_m": 2e5, "damping_n_s_per_m": -1}]"#;
+        let e = tires_from_json(tires, "tires.json")
+            .unwrap_err()
+            .to_string();
+        assert_eq!(e, "tires[0].damping_n_s_per_m must be >= 0, got -1 N·s/m");
+    }
+}

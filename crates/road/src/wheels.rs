@@ -10,6 +10,10 @@ use ridesim_model::{Corners, Wheel, WheelInput};
 /// rear input is an exact index shift of the front input).
 const GRID_SNAP: f64 = 1e-9;
 
+/// Relative tolerance of the one-sample-per-step limit v·dt ≤ Δx (so that dt = Δx/v computed
+/// in floating point passes).
+const ADVANCE_TOL: f64 = 1e-9;
+
 /// Road length a drive needs, m: `start_m + wheelbase_m + speed·steps·dt` (the front axle's
 /// last position). Generate at least this much.
 pub fn drive_length_m(
@@ -48,8 +52,10 @@ impl<'a> WheelInputs<'a> {
     /// copies of front inputs L/(v·dt) steps earlier.
     ///
     /// # Errors
-    /// Non-positive or non-finite wheelbase, speed or time step, negative start, or a profile
-    /// shorter than [`drive_length_m`].
+    /// Non-positive or non-finite wheelbase, speed or time step, negative start, a profile
+    /// shorter than [`drive_length_m`], or a time step that advances more than one road sample
+    /// per step (v·dt > Δx beyond a relative 1e-9: the wheels would skip road samples, so the
+    /// road is under-sampled in time).
     pub fn new(
         profile: &'a TwoTrackProfile,
         wheelbase_m: f64,
@@ -77,6 +83,13 @@ impl<'a> WheelInputs<'a> {
             });
         }
         let dx = profile.dx_m;
+        let advance_m = speed_m_per_s * dt_s;
+        if advance_m > dx * (1.0 + ADVANCE_TOL) {
+            return Err(RoadError::Inconsistent(format!(
+                "dt_s = {dt_s} s at {speed_m_per_s} m/s advances {advance_m} m per step, more than the road sample spacing dx_m = {dx} m: use dt_s <= {} s",
+                dx / speed_m_per_s
+            )));
+        }
         let mut ul = wheelbase_m / dx;
         if (ul - ul.round()).abs() <= GRID_SNAP * ul.max(1.0) {
             ul = ul.round();
@@ -187,6 +200,27 @@ mod tests {
         ] {
             assert!(WheelInputs::new(&p, l, v, dt, 1, st).is_err());
         }
+    }
+
+    #[test]
+    fn a_step_may_advance_at_most_one_road_sample() {
+        let p = TwoTrackProfile::new(0.05, vec![0.0; 2001], vec![0.0; 2001]).unwrap();
+        let e = WheelInputs::new(&p, 2.5, 20.0, 0.5, 5, 0.0).unwrap_err();
+        assert!(matches!(e, RoadError::Inconsistent(_)), "{e:?}");
+        assert_eq!(
+            e.to_string(),
+            "dt_s = 0.5 s at 20 m/s advances 10 m per step, more than the road sample spacing dx_m = 0.05 m: use dt_s <= 0.0025 s"
+        );
+        // Exactly one sample per step, also with the rounding of dt = Δx/v, is allowed; just
+        // beyond is not.
+        assert!(WheelInputs::new(&p, 2.5, 20.0, 0.0025, 10, 0.0).is_ok());
+        for v in [3.0, 7.0, 23.1, 33.3, 49.0] {
+            assert!(
+                WheelInputs::new(&p, 2.5, v, 0.05 / v, 10, 0.0).is_ok(),
+                "{v}"
+            );
+        }
+        assert!(WheelInputs::new(&p, 2.5, 20.0, 0.0025 * (1.0 + 1e-6), 10, 0.0).is_err());
     }
 }
 

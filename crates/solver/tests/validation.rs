@@ -400,13 +400,17 @@ fn rk4_refuses_unstable_step_and_names_the_limit() {
 
 #[test]
 fn divergence_and_bad_input_are_errors_naming_step_and_time() {
-    // An unstable "car" (negative damper, built without validation) must stop with Diverged.
+    // An unstable "car" (dampers of -40 000 N·s/m, which `Model::from_corners` refuses, so the
+    // suspension damping is negated in the matrices) must stop with Diverged.
     let base = paper_model();
     let mut corners = base.corners;
     for c in corners.0.iter_mut() {
-        c.damper_n_s_per_m = -40_000.0;
+        c.damper_n_s_per_m = 40_000.0;
     }
-    let unstable = Model::from_corners(base.body, corners).unwrap();
+    let strong = Model::from_corners(base.body, corners).unwrap();
+    let mut unstable = strong.clone();
+    unstable.suspension_damping = -strong.suspension_damping;
+    unstable.damping = strong.damping - strong.suspension_damping * 2.0;
     let mut integ = Integrator::new(
         &unstable,
         SolverOptions {
