@@ -9,12 +9,25 @@
 //! (x forward, y left, z up; roll positive = left side up, pitch positive = nose down), all SI.
 //! docs/model.md in the repository gives the derivation and every matrix entry.
 //!
+//! Build the paper's vehicle (Table 1 with scenario 1's tires), assemble the model and print
+//! its undamped natural frequencies:
+//!
 //! ```
 //! use ridesim_model::{Model, ModelOptions, paper_vehicle};
-//! let model = Model::new(&paper_vehicle(), ModelOptions::default())?;
+//!
+//! let vehicle = paper_vehicle();
+//! let model = Model::new(&vehicle, ModelOptions::default())?;
 //! let modes = model.modes()?;
+//! for mode in &modes {
+//!     println!("{:<22} {:6.2} Hz", mode.label.key(), mode.undamped_hz);
+//! }
 //! assert_eq!(modes.len(), 7);
 //! assert!(modes[0].undamped_hz > 0.5 && modes[0].undamped_hz < 3.0);
+//! // Non-physical values are refused with a one-line error naming field, value and unit.
+//! let mut bad = vehicle.clone();
+//! bad.front_spring_n_per_m = -1.0;
+//! let e = Model::new(&bad, ModelOptions::default()).unwrap_err();
+//! assert_eq!(e.to_string(), "front_spring_n_per_m must be > 0, got -1 N/m");
 //! # Ok::<(), ridesim_model::ModelError>(())
 //! ```
 
@@ -39,3 +52,8 @@ pub use presets::{
     paper_scenario, paper_scenarios, paper_tires, paper_vehicle, scenario_tire_set,
 };
 pub use wheel::{Axle, Corners, Dof, Side, Wheel, WheelInput};
+
+/// The README's example, compiled and run as a doc test so that it stays correct.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+struct ReadmeDoctests;

@@ -18,15 +18,32 @@
 //!
 //! See docs/roads.md for the conventions, sources and what the tests check.
 //!
+//! Generate 200 m of an ISO 8608 class C road, stream the four wheel inputs of a car with a
+//! 2.6 m wheelbase at 72 km/h (dt = 1 ms) and analyse the profile:
+//!
 //! ```
-//! use ridesim_road::{Iso8608Class, RoadSpec, WheelInputs, generate};
+//! use ridesim_road::{Iso8608Class, RoadSpec, WheelInputs, analyze, generate};
+//! use ridesim_model::Wheel;
+//!
 //! let mut spec = RoadSpec::class_preset(Iso8608Class::C);
 //! spec.length_m = 200.0;
 //! spec.seed = 42;
-//! let profile = generate(&spec, 1.5)?;
-//! let inputs = WheelInputs::new(&profile, 2.6, 20.0, 0.001, 5000, 0.0)?;
-//! let rms = (inputs.map(|c| c.0[0].z_m.powi(2)).sum::<f64>() / 5001.0).sqrt();
-//! assert!(rms > 1e-3 && rms < 0.1);
+//! let profile = generate(&spec, 1.5)?; // wheel paths 1.5 m apart
+//! let steps = 5000; // 5 s: the front axle reaches 2.6 m + 100 m
+//! let inputs = WheelInputs::new(&profile, 2.6, 20.0, 0.001, steps, 0.0)?;
+//! let mut sum_sq = [0.0; 4];
+//! for corners in inputs {
+//!     for w in Wheel::ALL {
+//!         sum_sq[w.index()] += corners[w].z_m.powi(2);
+//!     }
+//! }
+//! for w in Wheel::ALL {
+//!     let rms = (sum_sq[w.index()] / (steps + 1) as f64).sqrt();
+//!     println!("{}: RMS road height {:.1} mm", w.key(), rms * 1e3);
+//!     assert!(rms > 1e-3 && rms < 0.1);
+//! }
+//! let analysis = analyze(&profile, &Default::default())?;
+//! println!("fitted class {:?}, Gd(n0) = {:.2e} m³", analysis.class, analysis.gd_n0_m3);
 //! # Ok::<(), ridesim_road::RoadError>(())
 //! ```
 
@@ -56,3 +73,8 @@ pub use generate::{MIN_CYCLES_OF_N_MIN, enveloping_transfer, fast_fft_len, gener
 pub use profile::TwoTrackProfile;
 pub use spec::{AmplitudeMode, MAX_SAMPLES, RoadSpec};
 pub use wheels::{WheelInputs, drive_length_m};
+
+/// The README's example, compiled and run as a doc test so that it stays correct.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+struct ReadmeDoctests;
