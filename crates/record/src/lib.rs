@@ -18,8 +18,15 @@
 //! [`FileRecorder`] writes to a temporary name and renames on [`FileRecorder::finish`], so the
 //! target path never holds a truncated file.
 //!
-//! This crate knows nothing of the solver: the CLI converts solver samples into [`BodyFrame`],
+//! [`check_file`] checks an MCAP file like a small `mcap doctor` (magic, CRCs, indexes,
+//! statistics, schemas, log times, JSON timestamps, finite values, the `/tf` frame tree) and
+//! returns a [`FileCheck`]: channels, counts, time range, metadata, attachments and the findings.
+//! `ridesim inspect` renders it.
+//!
+//! This crate knows nothing of the solver: its callers convert solver samples into [`BodyFrame`],
 //! [`WheelFrame`] and [`PoseFrame`].
+//!
+//! Record a two-step drive into a file and check it:
 //!
 //! ```
 //! use ridesim_model::{Corners, Wheel};
@@ -30,24 +37,42 @@
 //! }));
 //! let road = RoadSurface { dx_m: 0.1, start_x_m: 0.0, left_m: vec![0.0; 100],
 //!                          right_m: vec![0.0; 100], left_y_m: 0.75, right_y_m: -0.75 };
-//! let mut rec = Recorder::new(std::io::Cursor::new(Vec::new()), &RecorderOptions::new(),
-//!                             geometry, road)?;
-//! rec.write_pose(BASE_TIME_NS, &PoseFrame::default())?;
-//! rec.write_signals(BASE_TIME_NS, &BodyFrame::default(), &Corners::default())?;
-//! let (bytes, stats) = rec.finish()?;
-//! assert_eq!(stats.message_count, 7); // /tf, /scene, /body, four /wheel/*
-//! assert!(mcap::Summary::read(bytes.get_ref())?.is_some());
+//! let path = std::env::temp_dir().join(format!("ridesim-doc-{}.mcap", std::process::id()));
+//! let mut file = FileRecorder::create(&path, true, &RecorderOptions::new(), geometry, road)?;
+//! for k in 0..2 {
+//!     let t = BASE_TIME_NS + k * 1_000_000; // 1 kHz
+//!     file.recorder().write_pose(t, &PoseFrame::default())?;
+//!     let wheels = Corners::from_fn(|_| WheelFrame { tire_load_n: 3500.0, ..Default::default() });
+//!     file.recorder().write_signals(t, &BodyFrame::default(), &wheels)?;
+//! }
+//! let stats = file.finish()?;
+//! assert_eq!(stats.message_count, 13); // 2 × (/tf, /body, four /wheel/*) and one /scene
+//!
+//! let check = check_file(&path)?;
+//! assert!(check.is_ok(), "{:?}", check.errors);
+//! assert_eq!(check.channel("/wheel/fl").unwrap().message_count, 2);
+//! std::fs::remove_file(&path)?;
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
 #![deny(missing_docs)]
 
+mod check;
 mod error;
 mod frames;
 mod json;
 mod recorder;
 mod schemas;
 
+/// The README's example, compiled and run as a doctest.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+struct ReadmeDoctests;
+
+pub use check::{
+    AttachmentInfo, CHECKS, ChannelSummary, FileCheck, FrameEdge, HeaderInfo, MetadataInfo,
+    TimeRange, check_bytes, check_file, check_reader,
+};
 pub use error::{RecordError, RecordResult};
 pub use frames::{
     BODY_FRAME, BodyFrame, PoseFrame, RoadSurface, VehicleGeometry, WORLD_FRAME, WheelFrame,
