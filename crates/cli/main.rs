@@ -99,7 +99,19 @@ fn replace_word(text: &str, word: &str, with: &str) -> String {
 /// The one-line message of an error; the library's option names (`dt_s`) become the flags
 /// that set them (`--dt-s`).
 fn message(err: &anyhow::Error) -> String {
-    let mut msg = format!("{err:#}").replace('\n', " ");
+    // The chain joined by ": ", skipping a cause whose text the message already holds (a
+    // library error that prints its source would otherwise show it twice).
+    let mut msg = String::new();
+    for cause in err.chain() {
+        let text = cause.to_string();
+        if !msg.contains(&text) {
+            if !msg.is_empty() {
+                msg.push_str(": ");
+            }
+            msg.push_str(&text);
+        }
+    }
+    let mut msg = msg.replace('\n', " ");
     for cause in err.chain() {
         if let Some(SimError::Invalid { option, .. }) = cause.downcast_ref::<SimError>() {
             let flag = format!("--{}", option.replace('_', "-"));
