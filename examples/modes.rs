@@ -11,9 +11,7 @@ fn main() -> Result<(), ridesim_sim::SimError> {
     // undamped frequencies anyway.
     let results = analyse(
         &cases,
-        ModelOptions {
-            tire_damping: false,
-        },
+        ModelOptions::with_tire_damping(false),
     )?;
     print!("{:<4}", "S");
     for m in &results[0].modes {

@@ -69,7 +69,7 @@ impl SimOptions {
                 ContactArg::Unilateral => Contact::Unilateral,
             },
             settle_s: self.settle_s,
-            tire_damping: !self.no_tire_damping,
+            model: ridesim_model::ModelOptions::with_tire_damping(!self.no_tire_damping),
         }
     }
 }

@@ -10,7 +10,7 @@ use clap::Args;
 use ridesim_model::Wheel;
 use ridesim_sim::{
     CancelToken, Drive, DriveLength, DriveOutcome, McapRecording, Observers, TimeseriesWriter,
-    output, select_cases,
+    output, select_cases, select_models,
 };
 use ridesim_solver::{BodySummary, DriveSummary, Observer};
 use std::fmt::Write as _;
@@ -37,6 +37,10 @@ pub struct DriveArgs {
     /// Drive duration, s (instead of --length-m).
     #[arg(long, allow_negative_numbers = true)]
     pub duration_s: Option<f64>,
+    /// Model form: a built-in ladder rung (paper, paper-no-tire-damping, realistic-damping,
+    /// footprint, realistic; see `ridesim preset models`) or a rung JSON file.
+    #[arg(long, default_value = "paper")]
+    pub model: String,
     /// Solver options.
     #[command(flatten)]
     pub sim: SimOptions,
@@ -71,7 +75,22 @@ pub fn run(args: DriveArgs, cancel: &CancelToken) -> Result<()> {
     };
     args.record.check()?;
     let source = args.road.source(false)?;
-    let drive = Drive::new(case, source, args.speed_kmh, length, &args.sim.settings())?;
+    let mut rung = select_models(std::slice::from_ref(&args.model))?
+        .into_iter()
+        .next()
+        .context("no model selected")?;
+    if args.sim.no_tire_damping {
+        rung.tire_damping = false;
+        rung.name = format!("{}+no-tire-damping", rung.name);
+    }
+    let drive = Drive::with_model(
+        case,
+        source,
+        args.speed_kmh,
+        length,
+        &args.sim.settings(),
+        &rung,
+    )?;
     if let Some(p) = &args.summary_json {
         output::check_output_folder(p)?;
     }
@@ -148,13 +167,14 @@ pub fn table(drive: &Drive, outcome: &DriveOutcome, spectral: Option<&DriveSumma
     let solver = drive.settings.solver_options();
     let _ = writeln!(
         s,
-        "Drive: {} | road {} | {:.1} km/h | {:.0} m, {:.1} s | {} dt {} s | {} contact | seed {}",
+        "Drive: {} | road {} | {:.1} km/h | {:.0} m, {:.1} s | model {} | {} dt {} s | {} contact | seed {}",
         c.scenario
             .map_or_else(|| c.name.clone(), |n| format!("scenario {n} ({})", c.name)),
         drive.road.label(),
         drive.speed_m_per_s * 3.6,
         drive.length_m(),
         drive.duration_s(),
+        drive.model_name,
         solver.scheme.name(),
         solver.dt_s,
         solver.contact.name(),

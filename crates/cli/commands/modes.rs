@@ -134,9 +134,7 @@ pub fn run(args: ModesArgs) -> Result<()> {
         args.tires.as_deref(),
         true,
     )?;
-    let options = ModelOptions {
-        tire_damping: !args.no_tire_damping,
-    };
+    let options = ModelOptions::with_tire_damping(!args.no_tire_damping);
     let results = analyse(&cases, options)?;
     if let Some(path) = &args.heatmap {
         ridesim_sim::plot::save(path, &heatmap(&results, options.tire_damping))?;

@@ -34,16 +34,57 @@ pub type Mat14x8 = SMatrix<f64, 14, 8>;
 /// Standard gravity g_n, m/s² (ISO 80000-3).
 pub const STANDARD_GRAVITY_M_PER_S2: f64 = 9.80665;
 
+/// How the tire's contact with the road is modelled: which road each wheel sees.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Footprint {
+    /// A point contact: the wheel sees the road height under its centre (the paper).
+    #[default]
+    Point,
+    /// The road averaged over a contact patch of this length, m (a moving average along the
+    /// wheel path; transfer sinc(n·L) at spatial frequency n).
+    Length {
+        /// Contact length L, m (> 0).
+        length_m: f64,
+    },
+    /// The contact length from the tire's static deflection under the car's static load:
+    /// L = 2·√(2·R·δ), δ = F_static / k_t, R the unloaded radius (the chord of the undeformed
+    /// circle at the deflected depth, δ ≪ R), per wheel.
+    StaticDeflection,
+}
+
 /// Options that change how a [`VehicleParams`] is turned into matrices.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ModelOptions {
     /// Include the tire damping c_t in C and C_r (default true). The seed paper leaves it out.
     pub tire_damping: bool,
+    /// Replace each tire's damping by c_t = 2·ζ·√(k_t·m_u) for this damping ratio ζ of the
+    /// wheel on its tire alone (k_t the tire's stiffness, m_u the corner's unsprung mass).
+    /// Default none (the tire's own `damping_n_s_per_m`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tire_damping_ratio: Option<f64>,
+    /// The contact model. Default a point contact.
+    #[serde(default)]
+    pub footprint: Footprint,
 }
 
 impl Default for ModelOptions {
     fn default() -> Self {
-        ModelOptions { tire_damping: true }
+        ModelOptions {
+            tire_damping: true,
+            tire_damping_ratio: None,
+            footprint: Footprint::Point,
+        }
+    }
+}
+
+impl ModelOptions {
+    /// The options with tire damping on or off and everything else default.
+    pub fn with_tire_damping(tire_damping: bool) -> Self {
+        ModelOptions {
+            tire_damping,
+            ..Default::default()
+        }
     }
 }
 
@@ -161,6 +202,9 @@ pub struct Model {
     pub static_deflection: Vec7,
     /// Static tire loads F_st,i = −k_ti q_g,i, N (positive = compression).
     pub static_tire_load_n: Corners<f64>,
+    /// Contact length of each tire, m (0 = point contact): the length of the road each wheel
+    /// averages (see [`Footprint`]).
+    pub footprint_length_m: Corners<f64>,
 }
 
 fn unit(d: Dof) -> Vec7 {
@@ -194,13 +238,27 @@ impl Model {
                 spring_n_per_m: params.spring_n_per_m(axle),
                 damper_n_s_per_m: params.damper_n_s_per_m(axle),
                 tire_stiffness_n_per_m: tire.vertical_stiffness_n_per_m,
-                tire_damping_n_s_per_m: if options.tire_damping {
-                    tire.damping_n_s_per_m
-                } else {
-                    0.0
+                tire_damping_n_s_per_m: match (options.tire_damping, options.tire_damping_ratio) {
+                    (false, _) => 0.0,
+                    (true, None) => tire.damping_n_s_per_m,
+                    (true, Some(zeta)) => {
+                        2.0 * zeta
+                            * (tire.vertical_stiffness_n_per_m * params.unsprung_mass_kg(axle))
+                                .sqrt()
+                    }
                 },
             }
         });
+        if let Some(zeta) = options.tire_damping_ratio
+            && !(zeta.is_finite() && zeta >= 0.0)
+        {
+            return Err(ModelError::InvalidParameter {
+                field: "tire_damping_ratio".into(),
+                value: zeta,
+                unit: "",
+                requirement: ">= 0",
+            });
+        }
         let body = BodySpec {
             sprung_mass_kg: params.sprung_mass_kg,
             roll_inertia_kg_m2: params.roll_inertia_kg_m2,
@@ -208,7 +266,32 @@ impl Model {
             front_anti_roll_bar_n_m_per_rad: params.front_anti_roll_bar_n_m_per_rad,
             rear_anti_roll_bar_n_m_per_rad: params.rear_anti_roll_bar_n_m_per_rad,
         };
-        Self::from_corners(body, corners)
+        let mut model = Self::from_corners(body, corners)?;
+        model.footprint_length_m = match options.footprint {
+            Footprint::Point => Corners::from_fn(|_| 0.0),
+            Footprint::Length { length_m } => {
+                if !(length_m.is_finite() && length_m > 0.0) {
+                    return Err(ModelError::InvalidParameter {
+                        field: "footprint.length_m".into(),
+                        value: length_m,
+                        unit: "m",
+                        requirement: "> 0",
+                    });
+                }
+                Corners::from_fn(|_| length_m)
+            }
+            Footprint::StaticDeflection => {
+                let mut l = Corners::from_fn(|_| 0.0);
+                for w in Wheel::ALL {
+                    let tire = params.tires.tire(w.axle());
+                    let radius = tire.unloaded_radius()?;
+                    let deflection = model.static_tire_load_n[w] / tire.vertical_stiffness_n_per_m;
+                    l[w] = 2.0 * (2.0 * radius * deflection).sqrt();
+                }
+                l
+            }
+        };
+        Ok(model)
     }
 
     /// Builds the model from explicit corner data (general positions, not necessarily symmetric).
@@ -291,6 +374,7 @@ impl Model {
             road_damping: cr,
             static_deflection,
             static_tire_load_n,
+            footprint_length_m: Corners::from_fn(|_| 0.0),
         })
     }
 
@@ -572,14 +656,8 @@ mod tests {
     #[test]
     fn tire_damping_switch_only_changes_damping() {
         let p = paper_vehicle();
-        let with = Model::new(&p, ModelOptions { tire_damping: true }).unwrap();
-        let without = Model::new(
-            &p,
-            ModelOptions {
-                tire_damping: false,
-            },
-        )
-        .unwrap();
+        let with = Model::new(&p, ModelOptions::with_tire_damping(true)).unwrap();
+        let without = Model::new(&p, ModelOptions::with_tire_damping(false)).unwrap();
         assert_eq!(with.stiffness, without.stiffness);
         assert_eq!(without.road_damping, Mat7x4::zeros());
         assert!(with.damping != without.damping);

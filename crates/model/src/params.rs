@@ -31,6 +31,38 @@ pub struct Tire {
     pub vertical_stiffness_n_per_m: f64,
     /// Vertical damping c_t, N·s/m (≥ 0), per tire.
     pub damping_n_s_per_m: f64,
+    /// Unloaded (free) radius R, m. Default: from the size designation `W/A RD`,
+    /// R = D·25.4/2 mm + W·A/100 mm (the rim radius plus the section height); see
+    /// [`Tire::unloaded_radius_m`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub unloaded_radius_m: Option<f64>,
+}
+
+/// The unloaded radius of a tire size `W/A RD` (e.g. `215/45 R16`: section width W mm, aspect
+/// ratio A %, rim diameter D inches), m: D·25.4/2 mm + W·A/100 mm. Letters around the `R` (`ZR`,
+/// `R16C`, run-flat suffixes) and a load index after the rim are ignored. `None` if the text is
+/// not of that form.
+pub fn radius_from_size_m(size: &str) -> Option<f64> {
+    let (width, rest) = size.trim().split_once('/')?;
+    let width: f64 = width.trim().parse().ok()?;
+    let digits = |t: &str| -> String {
+        t.chars()
+            .skip_while(|c| !c.is_ascii_digit())
+            .take_while(|c| c.is_ascii_digit() || *c == '.')
+            .collect()
+    };
+    let aspect_text: String = rest
+        .trim_start()
+        .chars()
+        .take_while(|c| c.is_ascii_digit() || *c == '.')
+        .collect();
+    let aspect: f64 = aspect_text.parse().ok()?;
+    let after = &rest.trim_start()[aspect_text.len()..];
+    let r = after.find(['R', 'r'])?;
+    let rim: f64 = digits(&after[r..]).parse().ok()?;
+    let radius_mm = rim * 25.4 / 2.0 + width * aspect / 100.0;
+    (width > 0.0 && aspect > 0.0 && rim > 0.0 && radius_mm.is_finite())
+        .then_some(radius_mm / 1000.0)
 }
 
 impl Tire {
@@ -50,7 +82,27 @@ impl Tire {
             "N·s/m",
         )?;
         non_negative(&format!("{prefix}.pressure_pa"), self.pressure_pa, "Pa")?;
+        if let Some(r) = self.unloaded_radius_m {
+            positive(&format!("{prefix}.unloaded_radius_m"), r, "m")?;
+        }
         Ok(())
+    }
+
+    /// The unloaded radius, m: `unloaded_radius_m` if given, else from the size designation.
+    ///
+    /// # Errors
+    /// [`ModelError::InvalidParameter`] if neither is usable.
+    pub fn unloaded_radius(&self) -> ModelResult<f64> {
+        if let Some(r) = self.unloaded_radius_m {
+            return Ok(r);
+        }
+        radius_from_size_m(&self.size).ok_or_else(|| ModelError::Parse {
+            what: format!("tire {}", self.name),
+            message: format!(
+                "cannot tell the unloaded radius from the size `{}` (expected W/A RD, e.g. 215/45 R16): give unloaded_radius_m",
+                self.size
+            ),
+        })
     }
 }
 

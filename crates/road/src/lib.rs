@@ -72,7 +72,7 @@ pub use error::{RoadError, RoadResult};
 pub use generate::{MIN_CYCLES_OF_N_MIN, enveloping_transfer, fast_fft_len, generate, record_len};
 pub use profile::TwoTrackProfile;
 pub use spec::{AmplitudeMode, MAX_SAMPLES, RoadSpec};
-pub use wheels::{WheelInputs, drive_length_m};
+pub use wheels::{FootprintInputs, ProfileIntegral, WheelInputs, drive_length_m};
 
 /// The README's example, compiled and run as a doc test so that it stays correct.
 #[cfg(doctest)]

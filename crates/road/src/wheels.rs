@@ -134,6 +134,157 @@ impl<'a> WheelInputs<'a> {
     }
 }
 
+/// The running integral of a profile's linear interpolant, per track: `C(s) = ∫₀ˢ z(σ) dσ` at
+/// every node (trapezoids, exact for the interpolant). With it the average of the road over any
+/// contact length costs two lookups ([`FootprintInputs`]). Owned by the caller, so the input
+/// stream itself stays a few references.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ProfileIntegral {
+    left: Vec<f64>,
+    right: Vec<f64>,
+}
+
+impl ProfileIntegral {
+    /// The running integrals of both tracks of `profile`, m².
+    pub fn new(profile: &TwoTrackProfile) -> Self {
+        let run = |z: &[f64]| {
+            let mut c = Vec::with_capacity(z.len());
+            let mut acc = 0.0;
+            c.push(0.0);
+            for w in z.windows(2) {
+                acc += 0.5 * (w[0] + w[1]) * profile.dx_m;
+                c.push(acc);
+            }
+            c
+        };
+        ProfileIntegral {
+            left: run(&profile.left_m),
+            right: run(&profile.right_m),
+        }
+    }
+}
+
+/// The four wheel inputs with each tire averaging the road over its contact length: the exact
+/// moving average of the linear interpolant over [s − L/2, s + L/2] (transfer sinc(n·L) at
+/// spatial frequency n) and its exact derivative `v·(z(s + L/2) − z(s − L/2))/L`. A wheel with
+/// L = 0 reads the point interpolant like [`WheelInputs`].
+#[derive(Clone, Debug)]
+pub struct FootprintInputs<'a> {
+    base: WheelInputs<'a>,
+    integral: &'a ProfileIntegral,
+    /// Half contact length per wheel, grid units.
+    half: Corners<f64>,
+}
+
+impl<'a> WheelInputs<'a> {
+    /// The same drive with each wheel averaging the road over its contact length
+    /// `length_m[w]` (0 = point contact). The whole contact patch must stay on the profile:
+    /// the rear patch's back edge at step 0 (start − L_rear/2 ≥ 0) and the front patch's
+    /// front edge at the last step.
+    ///
+    /// # Errors
+    /// A negative or non-finite length; a patch that leaves the profile.
+    pub fn with_footprint(
+        self,
+        integral: &'a ProfileIntegral,
+        length_m: Corners<f64>,
+    ) -> RoadResult<FootprintInputs<'a>> {
+        let dx = self.profile.dx_m;
+        for (w, &l) in length_m.iter() {
+            non_negative(&format!("footprint_length_m.{}", w.key()), l, "m")?;
+        }
+        if integral.left.len() != self.profile.len() || integral.right.len() != self.profile.len() {
+            return Err(RoadError::Inconsistent(
+                "the profile integral belongs to another profile".into(),
+            ));
+        }
+        let half = length_m.map(|_, l| 0.5 * l / dx);
+        let back = self.u0 - half[Wheel::RL].max(half[Wheel::RR]);
+        let last = (self.profile.len() - 1) as f64;
+        let front =
+            self.u0 + self.du * self.steps as f64 + self.ul + half[Wheel::FL].max(half[Wheel::FR]);
+        let tol = 1e-9 * last.max(1.0);
+        if back < -tol {
+            return Err(RoadError::Inconsistent(format!(
+                "the rear contact patch starts {:.4} m before the road: start the drive at least half a contact length ({:.4} m) into the profile",
+                -back * dx,
+                half[Wheel::RL].max(half[Wheel::RR]) * dx
+            )));
+        }
+        if front > last + tol {
+            return Err(RoadError::ProfileTooShort {
+                needed_m: front * dx,
+                available_m: self.profile.length_m(),
+            });
+        }
+        Ok(FootprintInputs {
+            base: self,
+            integral,
+            half,
+        })
+    }
+}
+
+impl FootprintInputs<'_> {
+    /// The averaged input on one track at grid position u with half-length h (grid units).
+    #[inline]
+    fn averaged(&self, track: &[f64], cum: &[f64], u: f64, h: f64) -> WheelInput {
+        if h <= 0.0 {
+            return self.base.at(track, u);
+        }
+        let dx = self.base.profile.dx_m;
+        let last = track.len() - 2;
+        // Integral and height of the interpolant at grid position x.
+        let at = |x: f64| -> (f64, f64) {
+            let i = (x.max(0.0) as usize).min(last);
+            let f = x - i as f64;
+            let (a, b) = (track[i], track[i + 1]);
+            let d = b - a;
+            (cum[i] + dx * f * (a + 0.5 * f * d), a + f * d)
+        };
+        let (c0, z0) = at(u - h);
+        let (c1, z1) = at(u + h);
+        let length = 2.0 * h * dx;
+        WheelInput {
+            z_m: (c1 - c0) / length,
+            zdot_m_per_s: self.base.v_over_dx * dx * (z1 - z0) / length,
+        }
+    }
+
+    /// The inputs at step `k` (any k ≤ steps), without advancing the stream.
+    pub fn at_step(&self, k: u64) -> Corners<WheelInput> {
+        let b = &self.base;
+        let ur = b.u0 + b.du * k as f64;
+        let uf = ur + b.ul;
+        let (p, c) = (b.profile, self.integral);
+        Corners::from_fn(|w| match w {
+            Wheel::FL => self.averaged(&p.left_m, &c.left, uf, self.half[w]),
+            Wheel::FR => self.averaged(&p.right_m, &c.right, uf, self.half[w]),
+            Wheel::RL => self.averaged(&p.left_m, &c.left, ur, self.half[w]),
+            Wheel::RR => self.averaged(&p.right_m, &c.right, ur, self.half[w]),
+        })
+    }
+}
+
+impl Iterator for FootprintInputs<'_> {
+    type Item = Corners<WheelInput>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        if self.base.next > self.base.steps {
+            return None;
+        }
+        let item = self.at_step(self.base.next);
+        self.base.next += 1;
+        Some(item)
+    }
+
+    fn size_hint(&self) -> (usize, Option<usize>) {
+        self.base.size_hint()
+    }
+}
+
+impl ExactSizeIterator for FootprintInputs<'_> {}
+
 impl Iterator for WheelInputs<'_> {
     type Item = Corners<WheelInput>;
 
@@ -182,6 +333,57 @@ mod tests {
             assert!((c[Wheel::RR].zdot_m_per_s + 0.2).abs() < 1e-9);
             assert!((c[Wheel::FL].zdot_m_per_s - 0.1).abs() < 1e-9);
         }
+    }
+
+    #[test]
+    fn footprint_averages_the_interpolant_exactly() {
+        // On a parabola z = s² the average over [s − L/2, s + L/2] of the (fine) interpolant
+        // is s² + L²/12 (+ the interpolation's own dx²/6), its derivative 2s.
+        let dx = 0.01;
+        let s: Vec<f64> = (0..=2000).map(|i| i as f64 * dx).collect();
+        let z: Vec<f64> = s.iter().map(|x| x * x).collect();
+        let p = TwoTrackProfile::new(dx, z.clone(), z).unwrap();
+        let integral = ProfileIntegral::new(&p);
+        let l = Corners::from_fn(|w| {
+            if w.axle() == ridesim_model::Axle::Front {
+                0.2
+            } else {
+                0.13
+            }
+        });
+        let w = WheelInputs::new(&p, 2.5, 10.0, 0.001, 1000, 0.1)
+            .unwrap()
+            .with_footprint(&integral, l)
+            .unwrap();
+        for (k, c) in w.enumerate().step_by(37) {
+            let sr = 0.1 + 10.0 * 0.001 * k as f64;
+            for (wheel, s0) in [(Wheel::FL, sr + 2.5), (Wheel::RR, sr)] {
+                let len = l[wheel];
+                let want = s0 * s0 + len * len / 12.0 + dx * dx / 6.0;
+                assert!(
+                    (c[wheel].z_m - want).abs() < 1e-9,
+                    "{wheel:?} {k}: {} vs {want}",
+                    c[wheel].z_m
+                );
+                assert!(
+                    (c[wheel].zdot_m_per_s - 10.0 * 2.0 * s0).abs() < 1e-6,
+                    "{wheel:?} {k}"
+                );
+            }
+        }
+        // Zero length: the point interpolant, bit for bit.
+        let zero = WheelInputs::new(&p, 2.5, 10.0, 0.001, 100, 0.1)
+            .unwrap()
+            .with_footprint(&integral, Corners::from_fn(|_| 0.0))
+            .unwrap();
+        let point = WheelInputs::new(&p, 2.5, 10.0, 0.001, 100, 0.1).unwrap();
+        assert!(zero.zip(point).all(|(a, b)| a == b));
+        // The patch must stay on the road.
+        let e = WheelInputs::new(&p, 2.5, 10.0, 0.001, 100, 0.0)
+            .unwrap()
+            .with_footprint(&integral, l)
+            .unwrap_err();
+        assert!(e.to_string().contains("before the road"), "{e}");
     }
 
     #[test]

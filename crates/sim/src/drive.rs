@@ -8,9 +8,12 @@
 use crate::CancelToken;
 use crate::case::Case;
 use crate::error::{SimError, SimResult, positive};
+use crate::ladder::ModelRung;
 use crate::road_source::{ProfileRoad, RoadSource};
-use ridesim_model::{Axle, Model, ModelOptions};
-use ridesim_road::{RoadSpec, TwoTrackProfile, WheelInputs, enveloping_transfer, generate};
+use ridesim_model::{Axle, Model, ModelOptions, Wheel};
+use ridesim_road::{
+    ProfileIntegral, RoadSpec, TwoTrackProfile, WheelInputs, enveloping_transfer, generate,
+};
 use ridesim_solver::{
     Contact, DriveStatistics, DriveSummary, Flow, InitialState, Integrator, Observer,
     ObserverError, Scheme, SolverOptions, StepSample, Tee,
@@ -44,20 +47,20 @@ pub struct DriveSettings {
     pub contact: Contact,
     /// Settling time skipped by the statistics at the start, s.
     pub settle_s: f64,
-    /// Whether the tire damping is in the model.
-    pub tire_damping: bool,
+    /// The model form: tire damping, its ratio, the footprint (see [`crate::ladder`]).
+    pub model: ModelOptions,
 }
 
 impl Default for DriveSettings {
     /// Newmark average acceleration, dt = 1 ms, unilateral contact, the solver's default
-    /// settling time, tire damping on.
+    /// settling time, the paper's model (its tire damping, point contact).
     fn default() -> Self {
         DriveSettings {
             scheme: Scheme::default(),
             dt_s: 1e-3,
             contact: Contact::Unilateral,
             settle_s: ridesim_solver::DEFAULT_SETTLING_S,
-            tire_damping: true,
+            model: ModelOptions::default(),
         }
     }
 }
@@ -74,9 +77,7 @@ impl DriveSettings {
 
     /// The model options.
     pub fn model_options(&self) -> ModelOptions {
-        ModelOptions {
-            tire_damping: self.tire_damping,
-        }
+        self.model
     }
 }
 
@@ -192,6 +193,12 @@ pub struct Drive {
     /// Track width used for the left/right coherence of generated roads, m (mean of front and
     /// rear).
     pub coherence_track_m: f64,
+    /// Rear-axle position on the road at step 0, m: 0, or half the longest rear contact
+    /// length so that the whole contact patch is on the road.
+    pub start_m: f64,
+    /// Name of the model form (a ladder rung's name; `paper`, `paper-no-tire-damping` or
+    /// `custom` for a drive made with [`Drive::new`]).
+    pub model_name: String,
 }
 
 impl Drive {
@@ -232,6 +239,11 @@ impl Drive {
         }
         let model = Model::new(&case.vehicle, settings.model_options())?;
         let wheelbase = model.wheelbase_m();
+        let fp = &model.footprint_length_m;
+        let start_m = 0.5 * fp[Wheel::RL].max(fp[Wheel::RR]);
+        let front_half_m = 0.5 * fp[Wheel::FL].max(fp[Wheel::FR]);
+        // The patches overhang the axles: a road of fixed length loses them from the drive.
+        let overhang_m = start_m + front_half_m;
         let (mut road, fixed_length_m) = match road {
             RoadSource::Generator { spec, fixed_length } => {
                 let l = fixed_length.then_some(spec.length_m);
@@ -247,7 +259,7 @@ impl Drive {
             DriveLength::Meters(l) => positive("length_m", l, "m")?,
             DriveLength::Seconds(t) => positive("duration_s", t, "s")? * speed_m_per_s,
             DriveLength::Default => match fixed_length_m {
-                Some(l) => l - wheelbase - 2.0 * dx,
+                Some(l) => l - wheelbase - 2.0 * dx - overhang_m,
                 None => DEFAULT_DRIVE_LENGTH_M,
             },
         };
@@ -283,7 +295,7 @@ impl Drive {
             )));
         }
         let mut steps = steps_f as u64;
-        let needed = |steps: u64| wheelbase + step_m * steps as f64 + 2.0 * dx;
+        let needed = |steps: u64| wheelbase + step_m * steps as f64 + 2.0 * dx + overhang_m;
         if let Some(available) = fixed_length_m {
             // Whole steps: the length rounded to the nearest step may overrun a road of fixed
             // length by less than one step; then the drive ends one step earlier.
@@ -305,7 +317,10 @@ impl Drive {
         }
         if let DriveRoad::Generated(spec) = &mut road {
             if fixed_length_m.is_none() {
-                spec.length_m = length_m + wheelbase + (4.0 * dx).max(1.0);
+                // The margin does not depend on the model form (below 1 m of footprints), so
+                // every rung of a ladder drives the same realisation.
+                spec.length_m =
+                    length_m + wheelbase + (4.0 * dx).max(1.0).max(overhang_m + 4.0 * dx);
                 if spec.length_m < needed(steps) {
                     return Err(SimError::invalid(
                         "dt_s",
@@ -318,6 +333,13 @@ impl Drive {
             spec.validate()?;
         }
         let coherence_track_m = 0.5 * (model.track_m(Axle::Front) + model.track_m(Axle::Rear));
+        let model_name = if settings.model == ModelOptions::default() {
+            crate::ladder::PAPER_MODEL.to_string()
+        } else if settings.model == ModelOptions::with_tire_damping(false) {
+            "paper-no-tire-damping".to_string()
+        } else {
+            "custom".to_string()
+        };
         Ok(Drive {
             case,
             model,
@@ -326,7 +348,32 @@ impl Drive {
             steps,
             settings: *settings,
             coherence_track_m,
+            start_m,
+            model_name,
         })
+    }
+
+    /// A drive with the model form of a ladder rung: its tire damping and footprint replace
+    /// those of `settings`, its band edge that of a generated road.
+    ///
+    /// # Errors
+    /// As [`Drive::new`], and an invalid rung.
+    pub fn with_model(
+        case: Case,
+        road: RoadSource,
+        speed_kmh: f64,
+        length: DriveLength,
+        settings: &DriveSettings,
+        rung: &ModelRung,
+    ) -> SimResult<Drive> {
+        rung.check()?;
+        let settings = DriveSettings {
+            model: rung.model_options(),
+            ..*settings
+        };
+        let mut d = Drive::new(case, rung.road(&road)?, speed_kmh, length, &settings)?;
+        d.model_name = rung.name.clone();
+        Ok(d)
     }
 
     /// Duration of the drive, s.
@@ -371,8 +418,22 @@ impl Drive {
             self.speed_m_per_s,
             solver.dt_s,
             self.steps,
-            0.0,
+            self.start_m,
         )?;
+        let footprint = self.model.footprint_length_m;
+        let integral = footprint
+            .iter()
+            .any(|(_, &l)| l > 0.0)
+            .then(|| ProfileIntegral::new(profile));
+        let mut averaged = match &integral {
+            Some(i) => Some(inputs.clone().with_footprint(i, footprint)?),
+            None => None,
+        };
+        let inputs: &mut dyn Iterator<Item = ridesim_model::Corners<ridesim_model::WheelInput>> =
+            match averaged.as_mut() {
+                Some(a) => a,
+                None => &mut inputs,
+            };
         let mut stats = DriveStatistics::new(
             solver.dt_s,
             self.settings.settle_s,
@@ -382,7 +443,7 @@ impl Drive {
             let mut check = CancelCheck(cancel);
             let mut tee = Tee(&mut stats, Tee(&mut check, observer));
             integ.run(
-                &mut inputs,
+                inputs,
                 self.steps,
                 InitialState::StaticOnRoad,
                 self.speed_m_per_s,
@@ -493,6 +554,11 @@ impl Drive {
             "settling_s": self.settings.settle_s,
             "tire_damping": self.model.road_damping.norm() > 0.0,
             "coherence_track_m": self.coherence_track_m,
+            "model": self.model_name,
+            "model_options": serde_json::to_value(self.settings.model).unwrap_or(Value::Null),
+            "tire_damping_n_s_per_m": self.model.corners.iter().map(|(w, c)| (w.key().to_string(), json!(c.tire_damping_n_s_per_m))).collect::<serde_json::Map<String, Value>>(),
+            "footprint_length_m": self.model.footprint_length_m.iter().map(|(w, l)| (w.key().to_string(), json!(l))).collect::<serde_json::Map<String, Value>>(),
+            "start_m": self.start_m,
         })
     }
 

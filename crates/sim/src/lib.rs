@@ -39,6 +39,7 @@ mod cancel;
 pub mod case;
 pub mod drive;
 mod error;
+pub mod ladder;
 pub mod modal;
 pub mod output;
 pub mod plot;
@@ -55,6 +56,7 @@ pub use drive::{
     Drive, DriveLength, DriveOutcome, DriveRoad, DriveSettings, NoObserver, Observers,
 };
 pub use error::{SimError, SimResult};
+pub use ladder::{ModelRung, builtin_models, find_model, select_models};
 pub use record::{McapRecording, RecordingOptions};
 pub use road_source::{ProfileRoad, RoadOverrides, RoadSource};
 pub use study::{Study, StudyCase, StudyOptions, StudyResult, StudyRoad};

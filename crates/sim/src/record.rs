@@ -171,7 +171,7 @@ impl McapRecording {
             road,
         )?;
         let guard = cancel.map(|c| c.track_temporary(file.temp_path()));
-        let rear_axle_start_m = 0.0;
+        let rear_axle_start_m = drive.start_m;
         let recording: BTreeMap<String, String> = [
             ("base_time_ns", BASE_TIME_NS.to_string()),
             (

@@ -48,7 +48,7 @@ pub fn summary_json(study: &Study, sweep: &StudyResult) -> Value {
             "speeds_kmh": study.speeds_kmh, "seeds": study.seeds, "length_m": study.length_m,
             "integrator": s.scheme.name(), "dt_s": s.dt_s,
             "contact": s.contact.name(), "settling_s": s.settle_s,
-            "tire_damping": s.tire_damping,
+            "tire_damping": s.model.tire_damping,
             "elapsed_s": sweep.elapsed_s, "threads": sweep.threads,
         },
         "runs": sweep.runs,

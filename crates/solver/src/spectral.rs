@@ -17,7 +17,8 @@
 //! `S_o = T S_yy T^H` and variance `∫ S_o df`, integrated on a log-spaced grid over the road
 //! band [n_min v, n_max v]. Transfers come from `H(jω) = (K − ω²M + jωC)⁻¹(K_r + jωC_r)`:
 //! dynamic tire load `(k_t + jωc_t)(e_i − H_i)`, suspension travel `G_iᵀH`, accelerations
-//! `−ω² H`, Wk weighting `|W_k(f)|`.
+//! `−ω² H`, Wk weighting `|W_k(f)|`. A tire footprint of length L_i (the model's
+//! `footprint_length_m`) filters wheel i's input by sinc(n·L_i): S_ab → S_ab·H_a·H_b.
 
 use crate::comfort::wk_magnitude;
 use crate::stats::{BodySummary, DriveSummary, WheelSummary};
@@ -74,12 +75,22 @@ fn erfc(x: f64) -> f64 {
     if x >= 0.0 { r } else { 2.0 - r }
 }
 
-/// The 4×4 cross-spectral matrix of the wheel inputs at temporal frequency `f_hz`, m²/Hz.
+/// The moving-average transfer sinc(n·L) = sin(πnL)/(πnL) of a contact length L at spatial
+/// frequency n (1 for a point contact, L = 0).
+pub fn footprint_transfer(n_cycles_per_m: f64, length_m: f64) -> f64 {
+    let x = PI * n_cycles_per_m * length_m;
+    if x.abs() < 1e-9 { 1.0 } else { x.sin() / x }
+}
+
+/// The 4×4 cross-spectral matrix of the wheel inputs at temporal frequency `f_hz`, m²/Hz, each
+/// wheel's input filtered by its footprint (contact length `footprint_length_m`, FL, FR, RL,
+/// RR; 0 = point contact): S_ab·H_a·H_b with the real transfer H = sinc(n·L).
 pub fn input_cross_spectrum(
     road: &RoadSpectrum,
     wheelbase_m: f64,
     speed_m_per_s: f64,
     f_hz: f64,
+    footprint_length_m: &[f64; 4],
 ) -> Mat4c {
     let n = f_hz / speed_m_per_s;
     let g = (road.track_psd_m3)(n) / speed_m_per_s;
@@ -102,6 +113,14 @@ pub fn input_cross_spectrum(
     for a in 0..4 {
         for b in 0..a {
             s[(a, b)] = s[(b, a)].conj();
+        }
+    }
+    if footprint_length_m.iter().any(|&l| l > 0.0) {
+        let h = footprint_length_m.map(|l| footprint_transfer(n, l));
+        for a in 0..4 {
+            for b in 0..4 {
+                s[(a, b)] *= h[a] * h[b];
+            }
         }
     }
     s
@@ -142,6 +161,7 @@ pub fn expected_summary(
     duration_s: f64,
 ) -> DriveSummary {
     let l = model.wheelbase_m();
+    let footprint = Wheel::ALL.map(|w| model.footprint_length_m[w]);
     let mut load = [0.0; 4];
     let mut travel = [0.0; 4];
     let (mut heave, mut wk, mut roll, mut pitch) = (0.0, 0.0, 0.0, 0.0);
@@ -154,7 +174,7 @@ pub fn expected_summary(
             let Some(h) = model.frequency_response(f) else {
                 continue;
             };
-            let s = input_cross_spectrum(road, l, speed_m_per_s, f);
+            let s = input_cross_spectrum(road, l, speed_m_per_s, f, &footprint);
             let mut vals = [0.0; 12];
             for wh in Wheel::ALL {
                 let i = wh.index();

@@ -25,13 +25,7 @@ fn undamped_model() -> Model {
     p.front_damper_n_s_per_m = 0.0;
     p.rear_damper_n_s_per_m = 0.0;
     p.front_anti_roll_bar_n_m_per_rad = 9_000.0;
-    Model::new(
-        &p,
-        ModelOptions {
-            tire_damping: false,
-        },
-    )
-    .unwrap()
+    Model::new(&p, ModelOptions::with_tire_damping(false)).unwrap()
 }
 
 fn paper_model() -> Model {
