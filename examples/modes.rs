@@ -9,10 +9,7 @@ fn main() -> Result<(), ridesim_sim::SimError> {
     let cases = select_cases(&[], None, None, true)?;
     // The paper's damping matrix leaves the tire damping out; it does not change these
     // undamped frequencies anyway.
-    let results = analyse(
-        &cases,
-        ModelOptions::with_tire_damping(false),
-    )?;
+    let results = analyse(&cases, ModelOptions::with_tire_damping(false))?;
     print!("{:<4}", "S");
     for m in &results[0].modes {
         print!(" {:>22}", m.label.describe());

@@ -69,6 +69,8 @@ fn compare_drives_a_road_file_at_every_speed() {
     let road = &road_files()[2];
     let run = ridesim(&[
         "compare",
+        "--models",
+        "paper",
         "--scenarios",
         "1",
         "--road",

@@ -12,7 +12,9 @@ fn compare(args: &[&str], out: &std::path::Path) -> Value {
     serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
 }
 
-const SMALL: [&str; 10] = [
+const SMALL: [&str; 12] = [
+    "--models",
+    "paper",
     "--scenarios",
     "1,4,9",
     "--classes",
@@ -131,7 +133,8 @@ fn small_sweep_is_consistent_with_drive_serial_and_crn() {
 
 #[test]
 fn val_default_sweep_simulated_dlc_agrees_with_spectral() {
-    // The README's main job on the built-in default (12 tire sets × A–E × 50/80/110 km/h × 3 seeds).
+    // The README's main job on the built-in default (5 model forms × 12 tire sets × A–E ×
+    // 50/80/110 km/h × 3 seeds).
     // Where no wheel lifts off (< 0.1 % of the time) the unilateral model is the linear one, so the
     // mean DLC over the three seeds must match the frequency-domain expectation. Tolerance: 3
     // standard errors of the mean of three RMS estimates, 3/(2√(B·T)·√3) with B = 5 Hz and the
@@ -140,7 +143,7 @@ fn val_default_sweep_simulated_dlc_agrees_with_spectral() {
     let tol = 3.0 / (2.0 * (5.0f64 * 63.5).sqrt() * 3f64.sqrt()) + 0.01;
     let dir = scratch("cli_compare_default");
     let v = compare(&[], &dir.join("report"));
-    assert_eq!(v["runs"].as_array().unwrap().len(), 12 * 5 * 3 * 3);
+    assert_eq!(v["runs"].as_array().unwrap().len(), 5 * 12 * 5 * 3 * 3);
     let mut checked = 0;
     for a in v["aggregates"].as_array().unwrap() {
         for w in ["fl", "fr", "rl", "rr"] {
@@ -155,7 +158,8 @@ fn val_default_sweep_simulated_dlc_agrees_with_spectral() {
             let spec = a["mean"][format!("spectral_dlc_{w}")].as_f64().unwrap();
             assert!(
                 (sim / spec - 1.0).abs() < tol,
-                "{} {} {} km/h {w}: sim {sim} spectral {spec}",
+                "{} {} {} {} km/h {w}: sim {sim} spectral {spec}",
+                a["model"],
                 a["tire_set"],
                 a["road"],
                 a["speed_kmh"]
@@ -163,7 +167,7 @@ fn val_default_sweep_simulated_dlc_agrees_with_spectral() {
             checked += 1;
         }
     }
-    assert!(checked > 200, "only {checked} aggregates without lift-off");
+    assert!(checked > 1000, "only {checked} aggregates without lift-off");
 }
 
 #[test]
@@ -211,6 +215,8 @@ fn mcap_per_run_is_valid() {
             "1",
             "--length-m",
             "150",
+            "--models",
+            "paper,realistic",
             "--mcap",
         ],
         &out,
@@ -219,7 +225,12 @@ fn mcap_per_run_is_valid() {
         .unwrap()
         .map(|e| e.unwrap().path())
         .collect();
-    assert_eq!(files.len(), 2, "{files:?}");
+    assert_eq!(files.len(), 4, "{files:?}");
+    assert!(
+        out.join("mcap/realistic_S4_class-C_60kmh_seed1.mcap")
+            .is_file(),
+        "{files:?}"
+    );
     for f in files {
         let run = ridesim(&["inspect", f.to_str().unwrap()]);
         assert_eq!(run.code, 0, "{}: {}", f.display(), run.stderr);

@@ -387,10 +387,7 @@ fn val_anti_roll_bar_raises_only_roll_and_anti_phase_hop() {
 fn val_tire_damping_leaves_undamped_frequencies_unchanged() {
     for s in [1, 4, 9] {
         let with = freqs(&paper_model(s, ModelOptions::with_tire_damping(true)));
-        let without = freqs(&paper_model(
-            s,
-            ModelOptions::with_tire_damping(false),
-        ));
+        let without = freqs(&paper_model(s, ModelOptions::with_tire_damping(false)));
         assert_eq!(with, without);
     }
 }

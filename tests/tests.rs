@@ -19,3 +19,6 @@ mod cli_road;
 mod cli_mcap;
 // Drives over any road: road files at every speed, CSV/OpenCRG profiles, time series.
 mod cli_any_road;
+// `ridesim envelope`: safe speeds per tire set and road class, their threshold property.
+// The model ladder: footprint, realistic damping, CRN across rungs, robustness report.
+mod ladder;

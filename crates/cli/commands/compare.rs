@@ -13,7 +13,7 @@ use ridesim_sim::output::StagedDir;
 use ridesim_sim::report::write_report;
 use ridesim_sim::{
     CancelToken, Case, RoadSource, SimError, Study, StudyCase, StudyOptions, StudyRoad,
-    load_vehicle, parse_tire_set, select_cases,
+    load_vehicle, parse_tire_set, select_cases, select_models,
 };
 use std::path::PathBuf;
 
@@ -45,7 +45,12 @@ pub struct CompareArgs {
     /// Drive length per run on the class roads, m.
     #[arg(long, default_value_t = 2000.0, allow_negative_numbers = true)]
     pub length_m: f64,
-    /// Solver options.
+    /// Model forms to run side by side on the same roads: built-in ladder rungs (paper,
+    /// paper-no-tire-damping, realistic-damping, footprint, realistic; see `ridesim preset
+    /// models`) or rung JSON files [default: all five built in].
+    #[arg(long, value_delimiter = ',')]
+    pub models: Vec<String>,
+    /// Solver options (`--no-tire-damping` turns the tire damping off in every model form).
     #[command(flatten)]
     pub sim: SimOptions,
     /// Output folder.
@@ -117,7 +122,14 @@ pub fn study(args: &CompareArgs) -> Result<Study> {
         let parse = |s: &String| parse_seed("--seeds: seed", s);
         args.seeds.iter().map(parse).collect::<Result<_>>()?
     };
+    let mut models = select_models(&args.models)?;
+    if args.sim.no_tire_damping {
+        for m in &mut models {
+            m.tire_damping = false;
+        }
+    }
     let study = Study {
+        models,
         cases,
         roads,
         speeds_kmh: if args.speeds_kmh.is_empty() {

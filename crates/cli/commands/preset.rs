@@ -12,6 +12,8 @@ pub enum Preset {
     Tires,
     /// The paper's 12 tire scenarios.
     Scenarios,
+    /// The model ladder: the built-in model forms (rungs) of `compare --models`.
+    Models,
 }
 
 /// Arguments of `ridesim preset`.
@@ -28,6 +30,7 @@ pub fn run(args: PresetArgs) -> anyhow::Result<()> {
         Preset::Vehicle => PAPER_VEHICLE_JSON,
         Preset::Tires => PAPER_TIRES_JSON,
         Preset::Scenarios => PAPER_SCENARIOS_JSON,
+        Preset::Models => ridesim_sim::ladder::MODELS_JSON,
     };
     print!("{text}");
     Ok(())

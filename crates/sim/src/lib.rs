@@ -46,6 +46,7 @@ pub mod plot;
 pub mod record;
 pub mod report;
 pub mod road_source;
+pub mod robustness;
 pub mod stats;
 pub mod study;
 pub mod timeseries;

@@ -8,8 +8,8 @@ use crate::error::{SimError, SimResult};
 use crate::modal::CaseModes;
 use crate::plot::chart::{LineChart, Scatter, Series};
 use crate::plot::save;
-use crate::stats::mean_ci95;
-use crate::study::{AggRow, RunRow, Study, StudyCase, StudyResult, metrics};
+use crate::robustness::{Verdict, cell_findings, cell_rows, paired_front_dlc, robustness};
+use crate::study::{AggRow, Study, StudyCase, StudyResult, metrics};
 use ridesim_model::{ModelOptions, Wheel};
 use serde_json::{Value, json};
 use std::fmt::Write as _;
@@ -43,6 +43,8 @@ pub fn summary_json(study: &Study, sweep: &StudyResult) -> Value {
     let s = &study.settings;
     json!({
         "settings": {
+            "models": study.models,
+            "headline_model": study.headline_model(),
             "tire_sets": study.cases.iter().map(|c| json!({"set": c.label, "scenario": c.case.scenario, "front_tire": c.case.vehicle.tires.front.name, "rear_tire": c.case.vehicle.tires.rear.name})).collect::<Vec<_>>(),
             "roads": study.roads.iter().map(|r| json!({"label": r.label, "spec": road_json(&r.source)})).collect::<Vec<_>>(),
             "speeds_kmh": study.speeds_kmh, "seeds": study.seeds, "length_m": study.length_m,
@@ -53,6 +55,7 @@ pub fn summary_json(study: &Study, sweep: &StudyResult) -> Value {
         },
         "runs": sweep.runs,
         "aggregates": sweep.aggregates,
+        "robustness": robustness(study, sweep),
     })
 }
 
@@ -76,7 +79,8 @@ fn cell(v: f64) -> String {
 }
 
 /// The `summary.csv` bytes: a header, one `run` row per run, then `mean` and `ci95` rows per
-/// aggregate; written with the `csv` crate (fields are quoted where they need it).
+/// aggregate, each with its model form and validity flags (space-separated, empty when valid);
+/// written with the `csv` crate (fields are quoted where they need it).
 ///
 /// # Errors
 /// Only if the CSV writer fails (it writes to memory).
@@ -92,6 +96,7 @@ pub fn summary_csv(sweep: &StudyResult) -> SimResult<Vec<u8>> {
     let names: Vec<String> = metrics(first).into_iter().map(|(n, _)| n).collect();
     let mut header: Vec<String> = [
         "kind",
+        "model",
         "tire_set",
         "scenario",
         "front_tire",
@@ -100,6 +105,7 @@ pub fn summary_csv(sweep: &StudyResult) -> SimResult<Vec<u8>> {
         "speed_kmh",
         "seed",
         "road_digest",
+        "flags",
     ]
     .iter()
     .map(|s| s.to_string())
@@ -110,6 +116,7 @@ pub fn summary_csv(sweep: &StudyResult) -> SimResult<Vec<u8>> {
     for r in &sweep.runs {
         let mut row = vec![
             "run".to_string(),
+            r.model.clone(),
             r.tire_set.clone(),
             opt(r.scenario),
             r.front_tire.clone(),
@@ -118,6 +125,7 @@ pub fn summary_csv(sweep: &StudyResult) -> SimResult<Vec<u8>> {
             r.speed_kmh.to_string(),
             r.seed.map_or(String::new(), |s| s.to_string()),
             r.road_digest.clone(),
+            r.flags.join(" "),
         ];
         row.extend(metrics(r).into_iter().map(|(_, v)| cell(v)));
         w.write_record(&row).map_err(err)?;
@@ -126,6 +134,7 @@ pub fn summary_csv(sweep: &StudyResult) -> SimResult<Vec<u8>> {
         for (kind, map) in [("mean", &a.mean), ("ci95", &a.ci95)] {
             let mut row = vec![
                 kind.to_string(),
+                a.model.clone(),
                 a.tire_set.clone(),
                 opt(a.scenario),
                 String::new(),
@@ -134,6 +143,7 @@ pub fn summary_csv(sweep: &StudyResult) -> SimResult<Vec<u8>> {
                 a.speed_kmh.to_string(),
                 String::new(),
                 String::new(),
+                a.flags.join(" "),
             ];
             row.extend(
                 names
@@ -158,17 +168,166 @@ pub fn pm(m: f64, c: f64, prec: usize) -> String {
     }
 }
 
+/// The validity mark of an aggregate in tables: `⚠` and its flags, or nothing.
+fn mark(flags: &[String]) -> String {
+    if flags.is_empty() {
+        String::new()
+    } else {
+        format!(" ⚠ {}", flags.join(", "))
+    }
+}
+
+/// One finding line of a cell (road × speed) of `model`: best and worst sets by front and rear
+/// DLC and comfort, the spread and its paired difference; a flagged cell says so instead.
+fn finding_line(sweep: &StudyResult, model: &str, road: &str, v: f64) -> Option<String> {
+    let f = cell_findings(sweep, model, road, v)?;
+    let rows = cell_rows(sweep, model, road, v);
+    if f.flagged {
+        return Some(format!(
+            "- **{road} at {v:.0} km/h** ⚠ flagged ({}; largest mean lift-off {:.1} %): outside what the model represents, no finding drawn. By the numbers: front DLC {} {:.3} … {} {:.3}.",
+            f.flags.join(", "),
+            100.0 * f.max_lift_off,
+            f.front.best(),
+            f.front.values[0],
+            f.front.worst(),
+            f.front.values[f.front.values.len() - 1],
+        ));
+    }
+    let ci = rows.iter().map(|a| a.front("dlc").1).fold(0.0, f64::max);
+    let (pm_mean, pm_ci) = paired_front_dlc(sweep, model, road, v, f.front.worst(), f.front.best());
+    let last = |r: &crate::robustness::Ranking| r.values[r.values.len() - 1];
+    Some(format!(
+        "- **{road} at {v:.0} km/h**: steadiest front wheel loads {} (DLC {:.4}), least steady {} ({:.4}), a spread of {:.1} % \
+         ({}; paired over the same roads: {}); rear DLC best {} ({:.4}) / worst {} ({:.4}); most comfortable {} (Wk {:.3} m/s²) vs {} ({:.3} m/s²); largest lift-off {:.2} %.",
+        f.front.best(),
+        f.front.values[0],
+        f.front.worst(),
+        last(&f.front),
+        100.0 * f.front.spread(),
+        if ci.is_finite() && ci > 0.0 {
+            format!("the largest seed-to-seed 95 % CI of a mean is ±{ci:.4}")
+        } else {
+            "single seed: no confidence interval".to_string()
+        },
+        if pm_ci.is_finite() {
+            format!("{pm_mean:+.2} % ± {pm_ci:.2} %")
+        } else {
+            format!("{pm_mean:+.2} %")
+        },
+        f.rear.best(),
+        f.rear.values[0],
+        f.rear.worst(),
+        last(&f.rear),
+        f.comfort.best(),
+        f.comfort.values[0],
+        f.comfort.worst(),
+        last(&f.comfort),
+        100.0 * f.max_lift_off,
+    ))
+}
+
+fn tau_cell(t: (f64, Verdict)) -> String {
+    match t.1 {
+        Verdict::Headline => "—".into(),
+        v if t.0.is_finite() => format!("{} (τ {:.2})", v.word(), t.0),
+        v => v.word().into(),
+    }
+}
+
+/// The robustness section (top of the report).
+fn robustness_md(study: &Study, sweep: &StudyResult) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "## Robustness across the model ladder\n");
+    let Some(r) = robustness(study, sweep) else {
+        let _ = writeln!(s, "(fewer than two tire sets: nothing to rank)\n");
+        return s;
+    };
+    let _ = writeln!(
+        s,
+        "Each finding at **{} {:.0} km/h** in every model form, against the headline model `{}` \
+         (realistic tire damping, a tire footprint, a road band wide enough that the DLC no longer depends on its edge: \
+         the form whose answer hinges least on a modelling choice; docs/compare.md). τ is Kendall's rank correlation \
+         of the tire-set ranking with the headline's; *holds* = same best and worst set, τ ≥ 0.6 and a spread within a factor 2; \
+         *changes size* = same order, spread off by more than 2×; *reorders* = another best or worst set or τ < 0.6; \
+         *flips* = τ < 0 (or the paired difference changes sign); *flagged* = outside the model's validity, no verdict.\n",
+        r.road, r.speed_kmh, r.headline
+    );
+    let _ = writeln!(
+        s,
+        "| model | front DLC best … worst | front ranking | rear DLC best … worst | rear ranking | {} vs {} front DLC (paired) | | most … least comfortable (Wk m/s²) | comfort ranking | max lift-off | |",
+        r.pair.0, r.pair.1
+    );
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|");
+    for row in &r.rows {
+        let f = &row.findings;
+        let ends = |k: &crate::robustness::Ranking, p: usize| {
+            format!(
+                "{} {:.*} … {} {:.*}",
+                k.best(),
+                p,
+                k.values[0],
+                k.worst(),
+                p,
+                k.values[k.values.len() - 1]
+            )
+        };
+        let word = |v: Verdict| {
+            if v == Verdict::Headline {
+                "—"
+            } else {
+                v.word()
+            }
+        };
+        let _ = writeln!(
+            s,
+            "| `{}`{} | {} | {} | {} | {} | {} | {} | {} | {} | {:.2} % | {} |",
+            f.model,
+            mark(&f.flags),
+            ends(&f.front, 3),
+            tau_cell(row.front),
+            ends(&f.rear, 3),
+            tau_cell(row.rear),
+            pm(row.paired_pct.0, row.paired_pct.1, 1) + " %",
+            word(row.paired),
+            ends(&f.comfort, 3),
+            tau_cell(row.comfort),
+            100.0 * f.max_lift_off,
+            word(row.lift_off),
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\nOver every road and speed of the study (cells flagged in either model left out), the mean τ against `{}`:\n",
+        r.headline
+    );
+    let _ = writeln!(
+        s,
+        "| model | cells compared | flagged cells | front DLC τ | rear DLC τ | comfort τ |\n|---|---|---|---|---|---|"
+    );
+    for m in &r.summary {
+        let _ = writeln!(
+            s,
+            "| `{}` | {} | {} | {:.2} | {:.2} | {:.2} |",
+            m.model, m.cells, m.flagged_cells, m.front_tau, m.rear_tau, m.comfort_tau
+        );
+    }
+    s.push('\n');
+    s
+}
+
 /// The report's Markdown text (`modal` is the modal table from [`modal_table`]).
 pub fn report_md(study: &Study, sweep: &StudyResult, modal: &str) -> String {
     let (cases, roads, speeds, seeds) =
         (&study.cases, &study.roads, &study.speeds_kmh, &study.seeds);
+    let headline = study.headline_model();
     let mut s = String::new();
     let _ = writeln!(s, "# ridesim compare report\n");
     let _ = writeln!(
         s,
-        "{} runs: {} tire sets × {} roads × {} speeds × {} seeds, {:.0} m per run, {} dt = {} s, {} contact. \
+        "{} runs: {} model forms × {} tire sets × {} roads × {} speeds × {} seeds, {:.0} m per run, {} dt = {} s, {} contact. \
          Wall time {:.1} s on {} thread(s).\n",
         sweep.runs.len(),
+        study.models.len(),
         cases.len(),
         roads.len(),
         speeds.len(),
@@ -182,11 +341,31 @@ pub fn report_md(study: &Study, sweep: &StudyResult, modal: &str) -> String {
     );
     let _ = writeln!(
         s,
-        "Every tire set drives the same road realisations (common random numbers; see `road_digest` in summary.csv). \
+        "Every tire set and every model form drives the same road realisations (common random numbers; see `road_digest` in summary.csv; \
+         a wider road band adds lines above the common band and keeps those below). \
          Values are means over the seeds ± the 95 % confidence half-width of the mean (Student t). \
          DLC = RMS dynamic tire load / static load (front = mean of FL and FR, rear = mean of RL and RR); \
-         Wk RMS = ISO 2631-1 weighted vertical body acceleration at the CG; travel = RMS suspension travel.\n"
+         Wk RMS = ISO 2631-1 weighted vertical body acceleration at the CG; travel = RMS suspension travel. \
+         ⚠ marks a cell outside the model's validity: `airborne` (a wheel airborne more than 1 % of the time) or \
+         `non_gaussian` (the spectral solution's Gaussian linear-contact assumption fails: a predicted negative tire load more than 1 % of the time, \
+         or the simulated DLC more than 10 % from the spectral one). Flagged cells are never the basis of a finding.\n"
     );
+    s.push_str(&robustness_md(study, sweep));
+    let _ = writeln!(s, "## Model forms\n\n| model | assumes |\n|---|---|");
+    for m in &study.models {
+        let _ = writeln!(
+            s,
+            "| `{}`{} | {} |",
+            m.name,
+            if m.name == headline {
+                " (headline)"
+            } else {
+                ""
+            },
+            m.description
+        );
+    }
+    s.push('\n');
     let _ = writeln!(
         s,
         "## Tire sets\n\n| set | front tire | rear tire | description |\n|---|---|---|---|"
@@ -199,119 +378,55 @@ pub fn report_md(study: &Study, sweep: &StudyResult, modal: &str) -> String {
         );
     }
     s.push('\n');
-    let _ = writeln!(s, "## Findings\n");
+    let _ = writeln!(s, "## Findings (model `{headline}`)\n");
     for road in roads {
         for &v in speeds {
-            let rows: Vec<&AggRow> = sweep
-                .aggregates
-                .iter()
-                .filter(|a| a.road == road.label && a.speed_kmh == v)
-                .collect();
-            if rows.len() < 2 {
-                continue;
-            }
-            let by = |f: &dyn Fn(&AggRow) -> f64| {
-                let best = rows.iter().min_by(|a, b| f(a).total_cmp(&f(b))).unwrap();
-                let worst = rows.iter().max_by(|a, b| f(a).total_cmp(&f(b))).unwrap();
-                (best, worst)
-            };
-            let (fb, fw) = by(&|a| a.front("dlc").0);
-            let (rb, rw) = by(&|a| a.rear("dlc").0);
-            let (cb, cw) = by(&|a| a.mean["heave_acc_wk_rms_m_s2"]);
-            let spread = fw.front("dlc").0 / fb.front("dlc").0 - 1.0;
-            let ci = rows.iter().map(|a| a.front("dlc").1).fold(0.0, f64::max);
-            // Paired comparison (common random numbers): per seed, the relative front-DLC
-            // difference between the two sets on the same road; mean ± 95 % CI over seeds.
-            let fdlc = |r: &RunRow| {
-                0.5 * (r.simulated.wheel(Wheel::FL).dlc + r.simulated.wheel(Wheel::FR).dlc)
-            };
-            let paired: Vec<f64> = sweep
-                .runs
-                .iter()
-                .filter(|r| r.tire_set == fw.tire_set && r.road == road.label && r.speed_kmh == v)
-                .filter_map(|w| {
-                    sweep
-                        .runs
-                        .iter()
-                        .find(|b| {
-                            b.tire_set == fb.tire_set
-                                && b.road == w.road
-                                && b.speed_kmh == v
-                                && b.seed == w.seed
-                        })
-                        .map(|b| 100.0 * (fdlc(w) / fdlc(b) - 1.0))
-                })
-                .collect();
-            let (pm_mean, pm_ci) = mean_ci95(&paired);
-            let _ = writeln!(
-                s,
-                "- **{} at {v:.0} km/h**: steadiest front wheel loads {} (DLC {:.4}), least steady {} ({:.4}), a spread of {:.1} % \
-                 ({}; paired over the same roads: {}); rear DLC best {} ({:.4}) / worst {} ({:.4}); most comfortable {} (Wk {:.3} m/s²) vs {} ({:.3} m/s²).",
-                road.label,
-                fb.tire_set,
-                fb.front("dlc").0,
-                fw.tire_set,
-                fw.front("dlc").0,
-                100.0 * spread,
-                if ci.is_finite() && ci > 0.0 {
-                    format!("the largest seed-to-seed 95 % CI of a mean is ±{ci:.4}")
-                } else {
-                    "single seed: no confidence interval".to_string()
-                },
-                if pm_ci.is_finite() {
-                    format!("+{pm_mean:.2} % ± {pm_ci:.2} %")
-                } else {
-                    format!("+{pm_mean:.2} %")
-                },
-                rb.tire_set,
-                rb.rear("dlc").0,
-                rw.tire_set,
-                rw.rear("dlc").0,
-                cb.tire_set,
-                cb.mean["heave_acc_wk_rms_m_s2"],
-                cw.tire_set,
-                cw.mean["heave_acc_wk_rms_m_s2"],
-            );
-        }
-    }
-    // Simulated vs spectral agreement.
-    let mut worst = 0.0f64;
-    for r in &sweep.runs {
-        let Some(spectral) = &r.spectral else {
-            continue;
-        };
-        for w in Wheel::ALL {
-            let (a, b) = (r.simulated.wheel(w).dlc, spectral.wheel(w).dlc);
-            if r.simulated.wheel(w).lift_off_fraction < 1e-3 {
-                worst = worst.max((a / b - 1.0).abs());
+            if let Some(line) = finding_line(sweep, headline, &road.label, v) {
+                let _ = writeln!(s, "{line}");
             }
         }
     }
+    // Simulated vs spectral agreement, per model.
     let _ = writeln!(
         s,
-        "\nSimulated vs frequency-domain DLC (runs without lift-off): largest relative difference {:.1} %. \
+        "\nSimulated vs frequency-domain DLC, largest relative difference over the runs without lift-off: {}. \
          The spectral value is the exact expectation of the linear model; the difference is the finite-record \
          scatter (and, with unilateral contact, the effect of lift-off).\n",
-        100.0 * worst
+        study
+            .models
+            .iter()
+            .map(|m| {
+                let mut worst = 0.0f64;
+                for r in sweep.runs.iter().filter(|r| r.model == m.name) {
+                    let Some(spectral) = &r.spectral else {
+                        continue;
+                    };
+                    for w in Wheel::ALL {
+                        let (a, b) = (r.simulated.wheel(w).dlc, spectral.wheel(w).dlc);
+                        if r.simulated.wheel(w).lift_off_fraction < 1e-3 {
+                            worst = worst.max((a / b - 1.0).abs());
+                        }
+                    }
+                }
+                format!("`{}` {:.1} %", m.name, 100.0 * worst)
+            })
+            .collect::<Vec<_>>()
+            .join(", ")
     );
     for road in roads {
         for &v in speeds {
-            let mut rows: Vec<&AggRow> = sweep
-                .aggregates
-                .iter()
-                .filter(|a| a.road == road.label && a.speed_kmh == v)
-                .collect();
+            let mut rows = cell_rows(sweep, headline, &road.label, v);
             rows.sort_by(|a, b| a.front("dlc").0.total_cmp(&b.front("dlc").0));
             let _ = writeln!(
                 s,
-                "## {} at {v:.0} km/h (ranked by front DLC)\n",
+                "## {} at {v:.0} km/h, model `{headline}` (ranked by front DLC)\n",
                 road.label
             );
             let _ = writeln!(
                 s,
-                "| rank | set | front DLC | rear DLC | Wk RMS m/s² | front travel mm | rear travel mm | max lift-off | spectral front DLC |"
+                "| rank | set | front DLC | rear DLC | Wk RMS m/s² | front travel mm | rear travel mm | max lift-off | spectral front DLC | validity |"
             );
-            let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|");
+            let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|");
             for (i, a) in rows.iter().enumerate() {
                 let (f, fc) = a.front("dlc");
                 let (r, rc) = a.rear("dlc");
@@ -319,7 +434,7 @@ pub fn report_md(study: &Study, sweep: &StudyResult, modal: &str) -> String {
                 let (rt, _) = a.rear("suspension_travel_rms_m");
                 let _ = writeln!(
                     s,
-                    "| {} | {} | {} | {} | {} | {:.2} | {:.2} | {:.4} | {:.4} |",
+                    "| {} | {} | {} | {} | {} | {:.2} | {:.2} | {:.4} | {:.4} | {} |",
                     i + 1,
                     a.tire_set,
                     pm(f, fc, 4),
@@ -332,18 +447,43 @@ pub fn report_md(study: &Study, sweep: &StudyResult, modal: &str) -> String {
                     ft * 1e3,
                     rt * 1e3,
                     a.max_lift_off(),
-                    a.front("spectral_dlc").0
+                    a.front("spectral_dlc").0,
+                    if a.flags.is_empty() {
+                        "ok".to_string()
+                    } else {
+                        mark(&a.flags)
+                    }
                 );
             }
             s.push('\n');
         }
     }
+    for m in study.models.iter().filter(|m| m.name != headline) {
+        let _ = writeln!(
+            s,
+            "## Findings of model `{}`{}\n",
+            m.name,
+            if m.name == crate::ladder::PAPER_MODEL {
+                " (the paper's reproduction)"
+            } else {
+                ""
+            }
+        );
+        for road in roads {
+            for &v in speeds {
+                if let Some(line) = finding_line(sweep, &m.name, &road.label, v) {
+                    let _ = writeln!(s, "{line}");
+                }
+            }
+        }
+        s.push('\n');
+    }
     let _ = writeln!(s, "## Modal analysis of the tire sets\n\n{modal}");
     let _ = writeln!(
         s,
-        "## Plots\n\n- `dlc_by_tire_set.svg/.png`: front and rear DLC per tire set for each road at {:.0} km/h\n\
-         - `tradeoff.svg/.png`: comfort (Wk RMS) against road holding (front DLC) per tire set\n\
-         - `liftoff_vs_speed.svg/.png`: lift-off fraction against speed on the roughest road\n\
+        "## Plots\n\n- `dlc_by_tire_set.svg/.png`: front and rear DLC per tire set for each road at {:.0} km/h (model `{headline}`)\n\
+         - `tradeoff.svg/.png`: comfort (Wk RMS) against road holding (front DLC) per tire set (model `{headline}`)\n\
+         - `liftoff_vs_speed.svg/.png`: lift-off fraction against speed on the roughest road (model `{headline}`)\n\
          - `modes_heatmap.svg/.png`: natural frequencies per mode and tire set (the paper's Fig. 4)\n",
         mid(speeds)
     );
@@ -400,6 +540,7 @@ pub fn plots(
     tire_damping: bool,
 ) -> SimResult<()> {
     let (cases, roads, speeds) = (&study.cases, &study.roads, &study.speeds_kmh);
+    let headline = study.headline_model();
     let v = mid(speeds);
     let idx = |label: &str| cases.iter().position(|c| c.label == label).unwrap_or(0) as f64 + 1.0;
     // DLC relative to the first tire set (common random numbers make these differences precise;
@@ -410,7 +551,7 @@ pub fn plots(
             let rows: Vec<&AggRow> = sweep
                 .aggregates
                 .iter()
-                .filter(|a| a.road == road.label && a.speed_kmh == v)
+                .filter(|a| a.model == headline && a.road == road.label && a.speed_kmh == v)
                 .collect();
             let value = |a: &AggRow| {
                 if dashed {
@@ -439,7 +580,7 @@ pub fn plots(
         }
     }
     let dlc = LineChart {
-        title: format!("Dynamic load coefficient per tire set at {v:.0} km/h, relative to {}", cases[0].label),
+        title: format!("Dynamic load coefficient per tire set at {v:.0} km/h, relative to {} (model {headline})", cases[0].label),
         caption: "solid = front axle, dashed = rear axle; mean over seeds; every set drives the same roads (common random numbers)".into(),
         x_label: "tire set".into(),
         y_label: format!("DLC change vs {} [%]", cases[0].label),
@@ -453,7 +594,7 @@ pub fn plots(
     let pts = sweep
         .aggregates
         .iter()
-        .filter(|a| a.road == tradeoff_road.label && a.speed_kmh == v)
+        .filter(|a| a.model == headline && a.road == tradeoff_road.label && a.speed_kmh == v)
         // No error bars: the seed-to-seed scatter is common to all sets (same roads) and would
         // overstate the uncertainty of their differences.
         .map(|a| {
@@ -467,7 +608,7 @@ pub fn plots(
         })
         .collect();
     let trade = Scatter {
-        title: format!("Comfort vs road holding, {} at {v:.0} km/h", tradeoff_road.label),
+        title: format!("Comfort vs road holding, {} at {v:.0} km/h (model {headline})", tradeoff_road.label),
         caption: "lower-left is better: less body acceleration (ISO 2631 Wk) and steadier front wheel loads; mean over seeds, same roads for every set".into(),
         x_label: "heave acceleration Wk RMS [m/s²]".into(),
         y_label: "front DLC".into(),
@@ -482,7 +623,7 @@ pub fn plots(
             points: sweep
                 .aggregates
                 .iter()
-                .filter(|a| a.tire_set == *label && a.road == rough.label)
+                .filter(|a| a.model == headline && a.tire_set == *label && a.road == rough.label)
                 .map(|a| (a.speed_kmh, a.max_lift_off()))
                 .collect(),
             dashed: false,
@@ -490,7 +631,7 @@ pub fn plots(
         })
         .collect();
     let lift = LineChart {
-        title: format!("Wheel lift-off on {}", rough.label),
+        title: format!("Wheel lift-off on {} (model {headline})", rough.label),
         caption: "fraction of time the most-lifting wheel has zero load, mean over seeds".into(),
         x_label: "speed [km/h]".into(),
         y_label: "lift-off fraction".into(),

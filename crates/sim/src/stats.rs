@@ -93,3 +93,48 @@ mod tests {
         assert!(mean_ci95(&b).1 > 0.2);
     }
 }
+
+/// Kendall's rank correlation τ-b of two paired samples (ties handled as in τ-b): +1 for the
+/// same order, −1 for the reverse; NaN for fewer than 2 pairs or a constant sample.
+pub fn kendall_tau_b(x: &[f64], y: &[f64]) -> f64 {
+    let n = x.len().min(y.len());
+    let (mut concordant, mut discordant, mut ties_x, mut ties_y) = (0i64, 0i64, 0i64, 0i64);
+    for i in 0..n {
+        for j in i + 1..n {
+            let dx = (x[i] - x[j]).signum() * f64::from(x[i] != x[j]);
+            let dy = (y[i] - y[j]).signum() * f64::from(y[i] != y[j]);
+            match (dx == 0.0, dy == 0.0) {
+                (true, true) => {}
+                (true, false) => ties_x += 1,
+                (false, true) => ties_y += 1,
+                (false, false) if dx == dy => concordant += 1,
+                (false, false) => discordant += 1,
+            }
+        }
+    }
+    let n0 = (concordant + discordant + ties_x) as f64;
+    let n1 = (concordant + discordant + ties_y) as f64;
+    if n0 == 0.0 || n1 == 0.0 {
+        return f64::NAN;
+    }
+    (concordant - discordant) as f64 / (n0 * n1).sqrt()
+}
+
+#[cfg(test)]
+mod kendall_tests {
+    use super::*;
+
+    #[test]
+    fn tau_of_known_orders() {
+        let a = [1.0, 2.0, 3.0, 4.0, 5.0];
+        assert_eq!(kendall_tau_b(&a, &a), 1.0);
+        let r = [5.0, 4.0, 3.0, 2.0, 1.0];
+        assert_eq!(kendall_tau_b(&a, &r), -1.0);
+        // One adjacent swap among 5: (10 − 2·1)/10 = 0.8.
+        assert!((kendall_tau_b(&a, &[2.0, 1.0, 3.0, 4.0, 5.0]) - 0.8).abs() < 1e-12);
+        // τ-b with a tie (scipy.stats.kendalltau([1,2,3,4], [1,2,2,3]) = 0.9128709291752769).
+        let t = kendall_tau_b(&[1.0, 2.0, 3.0, 4.0], &[1.0, 2.0, 2.0, 3.0]);
+        assert!((t - 0.912_870_929_175_276_9).abs() < 1e-12, "{t}");
+        assert!(kendall_tau_b(&[1.0], &[1.0]).is_nan());
+    }
+}

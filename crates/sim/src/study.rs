@@ -7,6 +7,7 @@ use crate::CancelToken;
 use crate::case::{Case, select_cases};
 use crate::drive::{Drive, DriveLength, DriveSettings, NoObserver};
 use crate::error::{SimError, SimResult, positive};
+use crate::ladder::{HEADLINE_MODEL, ModelRung, builtin_models};
 use crate::record::RecordingOptions;
 use crate::road_source::RoadSource;
 use crate::stats::mean_ci95;
@@ -52,9 +53,11 @@ impl StudyRoad {
     }
 }
 
-/// A sweep: every case on every road at every speed with every seed.
+/// A sweep: every model form with every case on every road at every speed with every seed.
 #[derive(Clone, Debug)]
 pub struct Study {
+    /// The model forms (ladder rungs); every rung drives the same road realisations.
+    pub models: Vec<ModelRung>,
     /// The tire sets.
     pub cases: Vec<StudyCase>,
     /// The roads.
@@ -67,13 +70,13 @@ pub struct Study {
     /// Drive length of each run on a generated road of free length, m (a road file or
     /// profile is driven over its whole length).
     pub length_m: f64,
-    /// Solver and model settings of every run.
+    /// Solver settings of every run (each rung sets the model form).
     pub settings: DriveSettings,
 }
 
 impl Study {
     /// The main job: the paper's 12 tire sets on ISO classes A–E at 50, 80 and 110 km/h, seeds
-    /// 1, 2, 3, 2000 m per run, default settings.
+    /// 1, 2, 3, 2000 m per run, default solver settings, every rung of the model ladder.
     pub fn paper_default() -> Study {
         let cases = select_cases(&[], None, None, true)
             .expect("the built-in scenarios are valid")
@@ -84,6 +87,7 @@ impl Study {
             })
             .collect();
         Study {
+            models: builtin_models(),
             cases,
             roads: [
                 Iso8608Class::A,
@@ -106,7 +110,8 @@ impl Study {
     pub fn run_count(&self) -> usize {
         let per_seeded = self.speeds_kmh.len() * self.seeds.len();
         let per_profile = self.speeds_kmh.len();
-        self.cases.len()
+        self.models.len()
+            * self.cases.len()
             * self
                 .roads
                 .iter()
@@ -125,6 +130,21 @@ impl Study {
     /// # Errors
     /// Empty lists, a speed or length ≤ 0, duplicate labels, too many runs.
     pub fn check(&self) -> SimResult<()> {
+        if self.models.is_empty() {
+            return Err(SimError::invalid(
+                "models",
+                "must select at least one model",
+            ));
+        }
+        for (i, m) in self.models.iter().enumerate() {
+            m.check()?;
+            if self.models[..i].iter().any(|o| o.name == m.name) {
+                return Err(SimError::invalid(
+                    "models",
+                    format!("lists the model `{}` twice", m.name),
+                ));
+            }
+        }
         if self.cases.is_empty() {
             return Err(SimError::invalid(
                 "scenarios",
@@ -187,48 +207,66 @@ impl Study {
     pub fn plan(&self) -> SimResult<Vec<StudyRun>> {
         self.check()?;
         let mut jobs = Vec::with_capacity(self.run_count());
-        for (ci, c) in self.cases.iter().enumerate() {
-            for (ri, road) in self.roads.iter().enumerate() {
-                for (si, &speed) in self.speeds_kmh.iter().enumerate() {
-                    let seeds: Vec<Option<u64>> = if road.source.has_seed() {
-                        self.seeds.iter().map(|&s| Some(s)).collect()
-                    } else {
-                        vec![None]
-                    };
-                    for seed in seeds {
-                        let (source, length) = match (&road.source, seed) {
-                            (RoadSource::Generator { spec, fixed_length }, Some(seed)) => {
-                                let mut spec = spec.clone();
-                                spec.seed = seed;
-                                let length = if *fixed_length {
-                                    DriveLength::Default
-                                } else {
-                                    DriveLength::Meters(self.length_m)
-                                };
-                                (
-                                    RoadSource::Generator {
-                                        spec,
-                                        fixed_length: *fixed_length,
-                                    },
-                                    length,
-                                )
-                            }
-                            (source, _) => (source.clone(), DriveLength::Default),
+        for (mi, rung) in self.models.iter().enumerate() {
+            for (ci, c) in self.cases.iter().enumerate() {
+                for (ri, road) in self.roads.iter().enumerate() {
+                    for (si, &speed) in self.speeds_kmh.iter().enumerate() {
+                        let seeds: Vec<Option<u64>> = if road.source.has_seed() {
+                            self.seeds.iter().map(|&s| Some(s)).collect()
+                        } else {
+                            vec![None]
                         };
-                        let drive =
-                            Drive::new(c.case.clone(), source, speed, length, &self.settings)?;
-                        jobs.push(StudyRun {
-                            case: ci,
-                            road: ri,
-                            speed: si,
-                            seed,
-                            drive,
-                        });
+                        for seed in seeds {
+                            let (source, length) = match (&road.source, seed) {
+                                (RoadSource::Generator { spec, fixed_length }, Some(seed)) => {
+                                    let mut spec = spec.clone();
+                                    spec.seed = seed;
+                                    let length = if *fixed_length {
+                                        DriveLength::Default
+                                    } else {
+                                        DriveLength::Meters(self.length_m)
+                                    };
+                                    (
+                                        RoadSource::Generator {
+                                            spec,
+                                            fixed_length: *fixed_length,
+                                        },
+                                        length,
+                                    )
+                                }
+                                (source, _) => (source.clone(), DriveLength::Default),
+                            };
+                            let drive = Drive::with_model(
+                                c.case.clone(),
+                                source,
+                                speed,
+                                length,
+                                &self.settings,
+                                rung,
+                            )?;
+                            jobs.push(StudyRun {
+                                model: mi,
+                                case: ci,
+                                road: ri,
+                                speed: si,
+                                seed,
+                                drive,
+                            });
+                        }
                     }
                 }
             }
         }
         Ok(jobs)
+    }
+
+    /// The rung a report headlines: [`HEADLINE_MODEL`] if the study has it, else the first.
+    pub fn headline_model(&self) -> &str {
+        self.models
+            .iter()
+            .find(|m| m.name == HEADLINE_MODEL)
+            .or(self.models.first())
+            .map_or(HEADLINE_MODEL, |m| m.name.as_str())
     }
 
     /// Runs the study.
@@ -269,11 +307,11 @@ impl Study {
         }
         // The spectral expectation does not depend on the seed: one per (tire set, road, speed).
         // `first_job[k]` is the first job of spectral key k, the one that computes it.
-        let mut spectral_keys: Vec<(usize, usize, usize)> = Vec::new();
+        let mut spectral_keys: Vec<(usize, usize, usize, usize)> = Vec::new();
         let mut first_job = Vec::new();
         let mut job_spectral = Vec::with_capacity(jobs.len());
         for (i, j) in jobs.iter().enumerate() {
-            let key = (j.case, j.road, j.speed);
+            let key = (j.model, j.case, j.road, j.speed);
             let idx = spectral_keys
                 .iter()
                 .position(|k| *k == key)
@@ -306,11 +344,12 @@ impl Study {
             let case = &self.cases[j.case];
             let road = &self.roads[j.road].label;
             let speed_kmh = self.speeds_kmh[j.speed];
+            let model = &self.models[j.model].name;
             let outcome = match options.record_dir {
                 None => j.drive.run(profile, &mut NoObserver, options.cancel)?,
                 Some(dir) => {
                     let rec = RecordingOptions {
-                        path: record_path(dir, &case.label, road, speed_kmh, j.seed),
+                        path: record_path(dir, model, &case.label, road, speed_kmh, j.seed),
                         ..Default::default()
                     };
                     j.drive
@@ -324,7 +363,10 @@ impl Study {
             if let Some(f) = options.on_run {
                 f(n, total);
             }
+            let spectral = spectral[job_spectral[i]].clone();
+            let flags = run_flags(&outcome.summary, spectral.as_ref());
             Ok(RunRow {
+                model: model.clone(),
                 scenario: case.case.scenario,
                 tire_set: case.label.clone(),
                 name: case.case.name.clone(),
@@ -335,7 +377,8 @@ impl Study {
                 seed: j.seed,
                 road_digest: digest.clone(),
                 simulated: outcome.summary,
-                spectral: spectral[job_spectral[i]].clone(),
+                spectral,
+                flags,
             })
         };
         let threads = if options.serial {
@@ -377,6 +420,8 @@ pub struct StudyOptions<'a> {
 /// One resolved run of a study.
 #[derive(Clone, Debug)]
 pub struct StudyRun {
+    /// Index into [`Study::models`].
+    pub model: usize,
     /// Index into [`Study::cases`].
     pub case: usize,
     /// Index into [`Study::roads`].
@@ -392,6 +437,8 @@ pub struct StudyRun {
 /// One run's result row.
 #[derive(Serialize, Clone, Debug)]
 pub struct RunRow {
+    /// Model form (ladder rung) name.
+    pub model: String,
     /// Paper scenario number (null for custom sets).
     pub scenario: Option<usize>,
     /// Tire set label (S1..S12 or C1..).
@@ -414,11 +461,15 @@ pub struct RunRow {
     pub simulated: DriveSummary,
     /// Frequency-domain expectation (linear model; null for a profile that could not be fitted).
     pub spectral: Option<DriveSummary>,
+    /// Validity flags ([`run_flags`]): empty when the run is inside what the model represents.
+    pub flags: Vec<String>,
 }
 
-/// Aggregated row: mean and CI over seeds for one (tire set, road, speed).
+/// Aggregated row: mean and CI over seeds for one (model, tire set, road, speed).
 #[derive(Serialize, Clone, Debug)]
 pub struct AggRow {
+    /// Model form name.
+    pub model: String,
     /// Tire set label.
     pub tire_set: String,
     /// Paper scenario (null for custom).
@@ -433,6 +484,8 @@ pub struct AggRow {
     pub mean: BTreeMap<String, f64>,
     /// 95 % confidence half-width of the mean per metric (Student t over seeds).
     pub ci95: BTreeMap<String, f64>,
+    /// Validity flags: the union of its runs' flags.
+    pub flags: Vec<String>,
 }
 
 impl AggRow {
@@ -561,10 +614,15 @@ pub fn metrics(r: &RunRow) -> Vec<(String, f64)> {
 
 /// Groups runs by (tire set, road, speed) in first-seen order and aggregates every metric.
 pub fn aggregate(runs: &[RunRow]) -> Vec<AggRow> {
-    type Key = (String, String, u64);
+    type Key = (String, String, String, u64);
     let mut groups: Vec<(Key, Vec<&RunRow>)> = Vec::new();
     for r in runs {
-        let key = (r.tire_set.clone(), r.road.clone(), r.speed_kmh.to_bits());
+        let key = (
+            r.model.clone(),
+            r.tire_set.clone(),
+            r.road.clone(),
+            r.speed_kmh.to_bits(),
+        );
         match groups.iter_mut().find(|(k, _)| *k == key) {
             Some((_, v)) => v.push(r),
             None => groups.push((key, vec![r])),
@@ -572,7 +630,7 @@ pub fn aggregate(runs: &[RunRow]) -> Vec<AggRow> {
     }
     groups
         .into_iter()
-        .map(|((tire_set, road, _), rs)| {
+        .map(|((model, tire_set, road, _), rs)| {
             let per_run: Vec<Vec<(String, f64)>> = rs.iter().map(|r| metrics(r)).collect();
             let mut mean = BTreeMap::new();
             let mut ci95 = BTreeMap::new();
@@ -582,7 +640,11 @@ pub fn aggregate(runs: &[RunRow]) -> Vec<AggRow> {
                 mean.insert(n.clone(), m);
                 ci95.insert(n.clone(), c);
             }
+            let mut flags: Vec<String> = rs.iter().flat_map(|r| r.flags.iter().cloned()).collect();
+            flags.sort();
+            flags.dedup();
             AggRow {
+                model,
                 tire_set,
                 scenario: rs[0].scenario,
                 road,
@@ -590,26 +652,67 @@ pub fn aggregate(runs: &[RunRow]) -> Vec<AggRow> {
                 seeds: rs.len(),
                 mean,
                 ci95,
+                flags,
             }
         })
         .collect()
+}
+
+/// A wheel airborne more than this fraction of the time flags a run: the model (a wheel that
+/// keeps its footprint, no bump stops, a linear suspension) no longer represents it.
+pub const AIRBORNE_LIMIT: f64 = 0.01;
+/// The spectral solution assumes a linear contact and a Gaussian tire load: a predicted
+/// probability of a negative tire load above this, or a simulated DLC this far (relative) from
+/// the spectral one, flags the run as outside the Gaussian assumption.
+pub const GAUSSIAN_LIFT_OFF_LIMIT: f64 = 0.01;
+/// See [`GAUSSIAN_LIFT_OFF_LIMIT`].
+pub const GAUSSIAN_DLC_MISMATCH: f64 = 0.1;
+
+/// The validity flags of a run: `airborne` (a wheel airborne more than [`AIRBORNE_LIMIT`] of
+/// the time) and `non_gaussian` (the spectral solution's assumptions fail, see
+/// [`GAUSSIAN_LIFT_OFF_LIMIT`]).
+pub fn run_flags(sim: &DriveSummary, spectral: Option<&DriveSummary>) -> Vec<String> {
+    let mut flags = Vec::new();
+    if Wheel::ALL
+        .iter()
+        .any(|&w| sim.wheel(w).lift_off_fraction > AIRBORNE_LIMIT)
+    {
+        flags.push("airborne".to_string());
+    }
+    if let Some(sp) = spectral
+        && Wheel::ALL.iter().any(|&w| {
+            let (a, b) = (sim.wheel(w).dlc, sp.wheel(w));
+            b.lift_off_fraction > GAUSSIAN_LIFT_OFF_LIMIT
+                || (a / b.dlc - 1.0).abs() > GAUSSIAN_DLC_MISMATCH
+        })
+    {
+        flags.push("non_gaussian".to_string());
+    }
+    flags
 }
 
 /// The MCAP file of one run of a recorded study (portable name from the set, road, speed and
 /// seed).
 pub fn record_path(
     dir: &Path,
+    model: &str,
     tire_set: &str,
     road: &str,
     speed_kmh: f64,
     seed: Option<u64>,
 ) -> PathBuf {
-    let road: String = road
-        .chars()
-        .map(|c| if c.is_ascii_alphanumeric() { c } else { '-' })
-        .collect();
+    let portable = |t: &str| -> String {
+        t.chars()
+            .map(|c| if c.is_ascii_alphanumeric() { c } else { '-' })
+            .collect()
+    };
     let seed = seed.map_or("profile".to_string(), |s| format!("seed{s}"));
-    dir.join(format!("{tire_set}_{road}_{speed_kmh:.0}kmh_{seed}.mcap"))
+    dir.join(format!(
+        "{}_{}_{}_{speed_kmh:.0}kmh_{seed}.mcap",
+        portable(model),
+        portable(tire_set),
+        portable(road)
+    ))
 }
 
 #[cfg(test)]
@@ -618,6 +721,7 @@ mod tests {
 
     fn small() -> Study {
         let mut s = Study::paper_default();
+        s.models.truncate(1);
         s.cases.truncate(2);
         s.roads = vec![StudyRoad::class(Iso8608Class::C)];
         s.speeds_kmh = vec![50.0, 80.0];
