@@ -6,7 +6,7 @@
 use crate::case::Case;
 use crate::error::{SimError, SimResult};
 use crate::modal::CaseModes;
-use crate::plot::chart::{LineChart, Scatter, Series};
+use crate::plot::chart::{FlaggedLineChart, LineChart, Scatter, Series};
 use crate::plot::save;
 use crate::robustness::{Verdict, cell_findings, cell_rows, paired_front_dlc, robustness};
 use crate::study::{AggRow, Study, StudyCase, StudyResult, metrics};
@@ -546,6 +546,7 @@ pub fn plots(
     // DLC relative to the first tire set (common random numbers make these differences precise;
     // the absolute values are in report.md).
     let mut series = Vec::new();
+    let mut flagged_dlc = Vec::new();
     for (ri, road) in roads.iter().enumerate() {
         for (axle, dashed) in [("front", false), ("rear", true)] {
             let rows: Vec<&AggRow> = sweep
@@ -567,10 +568,16 @@ pub fn plots(
             else {
                 continue;
             };
-            let pts = rows
+            let pts: Vec<(f64, f64)> = rows
                 .iter()
                 .map(|a| (idx(&a.tire_set), 100.0 * (value(a) / reference - 1.0)))
                 .collect();
+            flagged_dlc.extend(
+                rows.iter()
+                    .zip(&pts)
+                    .filter(|(a, _)| !a.flags.is_empty())
+                    .map(|(_, p)| *p),
+            );
             series.push(Series {
                 label: format!("{} {axle}", road.label),
                 points: pts,
@@ -581,7 +588,7 @@ pub fn plots(
     }
     let dlc = LineChart {
         title: format!("Dynamic load coefficient per tire set at {v:.0} km/h, relative to {} (model {headline})", cases[0].label),
-        caption: "solid = front axle, dashed = rear axle; mean over seeds; every set drives the same roads (common random numbers)".into(),
+        caption: "solid = front axle, dashed = rear axle; black ring = flagged (outside the model's validity); mean over seeds; same roads for every set".into(),
         x_label: "tire set".into(),
         y_label: format!("DLC change vs {} [%]", cases[0].label),
         series,
@@ -599,7 +606,11 @@ pub fn plots(
         // overstate the uncertainty of their differences.
         .map(|a| {
             (
-                a.tire_set.clone(),
+                if a.flags.is_empty() {
+                    a.tire_set.clone()
+                } else {
+                    format!("{} (flagged)", a.tire_set)
+                },
                 a.mean["heave_acc_wk_rms_m_s2"],
                 a.front("dlc").0,
                 0.0,
@@ -630,20 +641,34 @@ pub fn plots(
             color: i,
         })
         .collect();
+    let flagged_lift: Vec<(f64, f64)> = sweep
+        .aggregates
+        .iter()
+        .filter(|a| a.model == headline && a.road == rough.label && !a.flags.is_empty())
+        .map(|a| (a.speed_kmh, a.max_lift_off()))
+        .collect();
     let lift = LineChart {
         title: format!("Wheel lift-off on {} (model {headline})", rough.label),
-        caption: "fraction of time the most-lifting wheel has zero load, mean over seeds".into(),
+        caption: "fraction of time the most-lifting wheel has zero load, mean over seeds; black ring = flagged (outside the model's validity)".into(),
         x_label: "speed [km/h]".into(),
         y_label: "lift-off fraction".into(),
         series: lift_series,
         x_ticks: None,
     };
+    let dlc = FlaggedLineChart {
+        chart: dlc,
+        flagged: flagged_dlc,
+    };
+    let lift = FlaggedLineChart {
+        chart: lift,
+        flagged: flagged_lift,
+    };
     let mut heat = crate::modal::heatmap(modal, tire_damping);
     heat.cols = cases.iter().map(|c| c.label.clone()).collect();
     for ext in ["svg", "png"] {
         save(&dir.join(format!("dlc_by_tire_set.{ext}")), &dlc)?;
-        save(&dir.join(format!("tradeoff.{ext}")), &trade)?;
         save(&dir.join(format!("liftoff_vs_speed.{ext}")), &lift)?;
+        save(&dir.join(format!("tradeoff.{ext}")), &trade)?;
         save(&dir.join(format!("modes_heatmap.{ext}")), &heat)?;
     }
     Ok(())

@@ -110,28 +110,70 @@ fn axes<'a, DB: DrawingBackend>(
     Ok(chart)
 }
 
+/// A line chart with some points marked as flagged (outside the model's validity): each such
+/// point gets a black ring and the caption says what the ring means.
+pub struct FlaggedLineChart {
+    /// The chart.
+    pub chart: LineChart,
+    /// The flagged (x, y) points.
+    pub flagged: Vec<(f64, f64)>,
+}
+
+impl Figure for FlaggedLineChart {
+    fn size(&self) -> (u32, u32) {
+        self.chart.size()
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
+        draw_line_chart(&self.chart, &self.flagged, root)
+    }
+}
+
 impl Figure for LineChart {
     fn size(&self) -> (u32, u32) {
         (1000, 620)
     }
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
-        let bounds = bounds(self.series.iter().flat_map(|s| s.points.iter().copied()));
-        let labels = [&self.title, &self.caption, &self.x_label, &self.y_label];
-        let mut chart = axes(root, labels, bounds, self.x_ticks.as_deref())?;
-        for s in &self.series {
+        draw_line_chart(self, &[], root)
+    }
+}
+
+fn draw_line_chart<DB: DrawingBackend>(
+    this: &LineChart,
+    flagged: &[(f64, f64)],
+    root: &DrawingArea<DB, Shift>,
+) -> DrawResult<DB> {
+    {
+        let bounds = bounds(this.series.iter().flat_map(|s| s.points.iter().copied()));
+        let labels = [&this.title, &this.caption, &this.x_label, &this.y_label];
+        let mut chart = axes(root, labels, bounds, this.x_ticks.as_deref())?;
+        for s in &this.series {
             let color = series_color(s.color);
-            let style = if s.dashed {
-                color.stroke_width(1)
-            } else {
-                color.stroke_width(2)
-            };
-            chart
-                .draw_series(LineSeries::new(s.points.clone(), style))?
-                .label(s.label.clone())
-                .legend(move |(x, y)| {
+            let dashed = s.dashed;
+            let legend = move |(x, y): (i32, i32)| {
+                if dashed {
+                    PathElement::new(vec![(x, y), (x + 6, y)], color.stroke_width(2))
+                } else {
                     PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
-                });
+                }
+            };
+            if s.dashed {
+                chart
+                    .draw_series(DashedLineSeries::new(
+                        s.points.clone(),
+                        6,
+                        4,
+                        color.stroke_width(2),
+                    ))?
+                    .label(s.label.clone())
+                    .legend(legend);
+            } else {
+                chart
+                    .draw_series(LineSeries::new(s.points.clone(), color.stroke_width(2)))?
+                    .label(s.label.clone())
+                    .legend(legend);
+            }
             let marker = if s.dashed { 3 } else { 4 };
             chart.draw_series(s.points.iter().map(|&p| {
                 if s.dashed {
@@ -146,6 +188,11 @@ impl Figure for LineChart {
                     .map(|&p| Circle::new(p, marker, color.filled())),
             )?;
         }
+        chart.draw_series(
+            flagged
+                .iter()
+                .map(|&p| Circle::new(p, 8, BLACK.stroke_width(2))),
+        )?;
         chart
             .configure_series_labels()
             .background_style(WHITE.mix(0.85))
