@@ -28,6 +28,8 @@ enum Command {
     Drive(Box<commands::drive::DriveArgs>),
     /// Compare tire sets across road classes, speeds and road realisations (the main job).
     Compare(commands::compare::CompareArgs),
+    /// Highest safe speed per tire set and road class (lift-off probability below a threshold).
+    Envelope(commands::envelope::EnvelopeArgs),
     /// Print and check an MCAP file written by `ridesim drive --mcap`.
     Inspect(commands::inspect::InspectArgs),
     /// Print a built-in preset (vehicle, tires, scenarios) as JSON, to copy and edit.
@@ -52,6 +54,7 @@ fn run(cli: Cli, cancel: &CancelToken) -> anyhow::Result<()> {
         Command::Road(a) => commands::road::run(a),
         Command::Drive(a) => commands::drive::run(*a, cancel),
         Command::Compare(a) => commands::compare::run(a, cancel),
+        Command::Envelope(a) => commands::envelope::run(a, cancel),
         Command::Inspect(a) => commands::inspect::run(a),
         Command::Preset(a) => commands::preset::run(a),
     }

@@ -3,6 +3,7 @@
 pub mod common;
 pub mod compare;
 pub mod drive;
+pub mod envelope;
 pub mod inspect;
 pub mod modes;
 pub mod preset;

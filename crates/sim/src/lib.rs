@@ -38,6 +38,7 @@
 mod cancel;
 pub mod case;
 pub mod drive;
+pub mod envelope;
 mod error;
 pub mod ladder;
 pub mod modal;
