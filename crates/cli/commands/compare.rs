@@ -12,8 +12,7 @@ use ridesim_road::Iso8608Class;
 use ridesim_sim::output::StagedDir;
 use ridesim_sim::report::write_report;
 use ridesim_sim::{
-    CancelToken, Case, RoadSource, SimError, Study, StudyCase, StudyOptions, StudyRoad,
-    load_vehicle, parse_tire_set, select_cases, select_models,
+    CancelToken, RoadSource, SimError, Study, StudyOptions, StudyRoad, select_models,
 };
 use std::path::PathBuf;
 
@@ -69,26 +68,8 @@ pub struct CompareArgs {
 
 /// The study the flags describe.
 pub fn study(args: &CompareArgs) -> Result<Study> {
-    let base = load_vehicle(args.vehicle.as_deref())?;
-    let mut cases = Vec::new();
-    // Paper scenarios unless only custom sets were asked for.
-    if !args.scenarios.is_empty() || args.tires.is_empty() {
-        for c in select_cases(&args.scenarios, None, None, args.scenarios.is_empty())? {
-            cases.push(StudyCase {
-                label: format!("S{}", c.scenario.unwrap_or(0)),
-                case: Case {
-                    vehicle: base.with_tires(c.vehicle.tires.clone()),
-                    ..c
-                },
-            });
-        }
-    }
-    for (i, t) in args.tires.iter().enumerate() {
-        cases.push(StudyCase {
-            label: format!("C{}", i + 1),
-            case: Case::custom(&base, parse_tire_set(t)?),
-        });
-    }
+    let cases =
+        super::envelope::cases_from_flags(&args.scenarios, &args.tires, args.vehicle.as_deref())?;
     let mut roads = Vec::new();
     let classes: Vec<String> = if args.classes.is_empty() && args.road.is_empty() {
         ["A", "B", "C", "D", "E"].map(String::from).to_vec()
@@ -170,7 +151,15 @@ pub fn run(args: CompareArgs, cancel: &CancelToken) -> Result<()> {
         }
         r => r?,
     };
-    write_report(staged.path(), &study, &sweep)?;
+    let envelope = match study.envelope(Some(cancel)) {
+        Err(SimError::Cancelled) => {
+            drop(staged);
+            eprintln!("ridesim: compare interrupted; no report written");
+            return Err(Interrupted.into());
+        }
+        r => r?,
+    };
+    write_report(staged.path(), &study, &sweep, envelope.as_ref())?;
     if cancel.is_cancelled() {
         drop(staged);
         eprintln!("ridesim: compare interrupted; no report written");

@@ -64,6 +64,10 @@ pub struct EnvelopeArgs {
     /// Road seeds of the confirmation drives (default 1,2,3).
     #[arg(long, value_delimiter = ',')]
     pub seeds: Vec<String>,
+    /// Model form: a built-in ladder rung (see `ridesim preset models`) or a rung JSON file.
+    /// Default the headline rung, realistic.
+    #[arg(long, default_value = ridesim_sim::ladder::HEADLINE_MODEL)]
+    pub model: String,
     /// Solver options.
     #[command(flatten)]
     pub sim: SimOptions,
@@ -148,6 +152,16 @@ impl EnvelopeArgs {
             tolerance_kmh: self.tolerance_kmh,
             confirm_length_m: self.confirm_length_m,
             confirm_seeds,
+            model: Some({
+                let mut rung =
+                    ridesim_sim::select_models(std::slice::from_ref(&self.model))?.remove(0);
+                if self.sim.no_tire_damping {
+                    rung.tire_damping = false;
+                    rung.name = format!("{}+no-tire-damping", rung.name);
+                }
+                rung
+            }),
+            stop_at_first: false,
         })
     }
 }

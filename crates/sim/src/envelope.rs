@@ -15,6 +15,7 @@
 use crate::CancelToken;
 use crate::drive::{Drive, DriveLength, DriveSettings, MAX_SPEED_KMH};
 use crate::error::{SimError, SimResult, positive};
+use crate::ladder::ModelRung;
 use crate::plot::chart::{LineChart, Series};
 use crate::road_source::{RoadOverrides, RoadSource};
 use crate::stats::mean_ci95;
@@ -49,6 +50,14 @@ pub struct EnvelopeOptions {
     pub confirm_length_m: f64,
     /// Road seeds of the confirmation drives.
     pub confirm_seeds: Vec<u64>,
+    /// The model form (a ladder rung; its tire damping, footprint and band edge replace those
+    /// of the settings). Default none: the settings' model on the class's own band.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model: Option<ModelRung>,
+    /// Stop the coarse scan at the first unsafe speed (about half the work; a non-monotonic
+    /// probability above it then goes unnoticed). Default false: the whole grid is scanned.
+    #[serde(default)]
+    pub stop_at_first: bool,
 }
 
 impl Default for EnvelopeOptions {
@@ -63,6 +72,8 @@ impl Default for EnvelopeOptions {
             tolerance_kmh: 0.5,
             confirm_length_m: 2000.0,
             confirm_seeds: vec![1, 2, 3],
+            model: None,
+            stop_at_first: false,
         }
     }
 }
@@ -334,13 +345,19 @@ impl CellJob<'_> {
                 ..Default::default()
             })?;
         }
-        Drive::new(
-            self.case.case.clone(),
-            road,
-            speed_kmh,
-            DriveLength::Meters(self.options.confirm_length_m),
-            &settings_at(self.settings, self.dx_m, speed_kmh),
-        )
+        let settings = settings_at(self.settings, self.dx_m, speed_kmh);
+        let length = DriveLength::Meters(self.options.confirm_length_m);
+        match &self.options.model {
+            Some(rung) => Drive::with_model(
+                self.case.case.clone(),
+                road,
+                speed_kmh,
+                length,
+                &settings,
+                rung,
+            ),
+            None => Drive::new(self.case.case.clone(), road, speed_kmh, length, &settings),
+        }
     }
 
     fn eval(&self, speed_kmh: f64) -> SimResult<Eval> {
@@ -359,13 +376,16 @@ impl CellJob<'_> {
     /// The search: coarse scan, then bisection at the first crossing.
     fn search(&self) -> SimResult<Search> {
         let threshold = self.options.threshold;
-        let scan: Vec<Eval> = self
-            .options
-            .grid_kmh()
-            .into_iter()
-            .map(|v| self.eval(v))
-            .collect::<SimResult<_>>()?;
         let unsafe_at = |e: &Eval| e.max().1 > threshold;
+        let mut scan: Vec<Eval> = Vec::new();
+        for v in self.options.grid_kmh() {
+            let e = self.eval(v)?;
+            let stop = self.options.stop_at_first && unsafe_at(&e);
+            scan.push(e);
+            if stop {
+                break;
+            }
+        }
         let first = scan.iter().position(unsafe_at);
         let mut bisection = Vec::new();
         let (at, limit, capped) = match first {
@@ -537,14 +557,11 @@ pub fn envelope_with_progress(
         .collect();
     // Bad input fails before any work: every drive resolves at both ends of the range (the
     // time step as given at the minimum speed, divided where needed above).
+    if let Some(rung) = &options.model {
+        rung.check()?;
+    }
     for j in &jobs {
-        Drive::new(
-            j.case.case.clone(),
-            RoadSource::class(j.class),
-            options.min_speed_kmh,
-            DriveLength::Meters(options.confirm_length_m),
-            settings,
-        )?;
+        j.drive(options.min_speed_kmh, None)?;
         j.drive(options.max_speed_kmh, None)?;
     }
     let seeds = &options.confirm_seeds;

@@ -4,6 +4,7 @@
 //! (DLC per tire set, comfort vs road holding, lift-off vs speed, modal heatmap; SVG and PNG).
 
 use crate::case::Case;
+use crate::envelope::Envelope;
 use crate::error::{SimError, SimResult};
 use crate::modal::CaseModes;
 use crate::plot::chart::{FlaggedLineChart, LineChart, Scatter, Series};
@@ -20,22 +21,45 @@ use std::path::Path;
 ///
 /// # Errors
 /// A write or drawing error.
-pub fn write_report(dir: &Path, study: &Study, sweep: &StudyResult) -> SimResult<()> {
+pub fn write_report(
+    dir: &Path,
+    study: &Study,
+    sweep: &StudyResult,
+    envelope: Option<&Envelope>,
+) -> SimResult<()> {
     let opts = study.settings.model_options();
     let (modal_md, modal) = modal_table(&study.cases, opts)?;
     let write = |name: &str, bytes: &[u8]| {
         std::fs::write(dir.join(name), bytes)
             .map_err(|e| SimError::io(format!("cannot write {}", dir.join(name).display()), e))
     };
-    let json = summary_json(study, sweep);
+    let mut json = summary_json(study, sweep);
+    if let (Some(e), Value::Object(o)) = (envelope, &mut json) {
+        o.insert(
+            "envelope".into(),
+            serde_json::to_value(e).unwrap_or(Value::Null),
+        );
+    }
     let text = serde_json::to_string_pretty(&json).map_err(|e| SimError::Format {
         what: "summary.json".into(),
         message: e.to_string(),
     })?;
     write("summary.json", text.as_bytes())?;
     write("summary.csv", &summary_csv(sweep)?)?;
-    write("report.md", report_md(study, sweep, &modal_md).as_bytes())?;
-    plots(dir, study, sweep, &modal, opts.tire_damping)
+    write(
+        "report.md",
+        report_md(study, sweep, &modal_md, envelope).as_bytes(),
+    )?;
+    plots(dir, study, sweep, &modal, opts.tire_damping)?;
+    if let Some(e) = envelope {
+        for ext in ["svg", "png"] {
+            save(
+                &dir.join(format!("envelope.{ext}")),
+                &crate::envelope::envelope_plot(e),
+            )?;
+        }
+    }
+    Ok(())
 }
 
 /// The `summary.json` document: settings, runs and aggregates.
@@ -315,8 +339,61 @@ fn robustness_md(study: &Study, sweep: &StudyResult) -> String {
     s
 }
 
+/// The safe-speed section of the report.
+fn envelope_md(e: &Envelope, headline: &str) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "## Safe-speed envelope (model `{headline}`)\n\nThe highest speed, km/h, at which every wheel's lift-off probability Φ(−1/DLC) from the spectral solution stays below {:e} \
+         (docs/envelope.md; scanned every {} km/h from {} to {} km/h, bisected to {} km/h). In brackets the simulated lift-off \
+         fraction at that speed (mean of {} drives of {:.0} m, unilateral contact): near {:e}, within the scatter of a rare event.\n",
+        e.options.threshold,
+        e.options.grid_step_kmh,
+        e.options.min_speed_kmh,
+        e.options.max_speed_kmh,
+        e.options.tolerance_kmh,
+        e.options.confirm_seeds.len(),
+        e.options.confirm_length_m,
+        e.options.threshold,
+    );
+    let _ = write!(s, "| set |");
+    for c in &e.classes {
+        let _ = write!(s, " class {c:?} |");
+    }
+    let _ = write!(s, "\n|---|");
+    for _ in &e.classes {
+        s.push_str("---|");
+    }
+    s.push('\n');
+    for t in &e.tire_sets {
+        let _ = write!(s, "| {} |", t.label);
+        for c in &e.classes {
+            let text = match e.cell(&t.label, *c) {
+                Some(cell) => match (cell.speed_kmh, cell.capped) {
+                    (Some(v), true) => format!(" >{v:.0} |"),
+                    (Some(v), false) => format!(
+                        " {v:.1} ({:.1e}) |",
+                        cell.confirmation.max_lift_off_fraction
+                    ),
+                    (None, _) => format!(" <{:.0} |", e.options.min_speed_kmh),
+                },
+                None => " – |".into(),
+            };
+            s.push_str(&text);
+        }
+        s.push('\n');
+    }
+    s.push('\n');
+    s
+}
+
 /// The report's Markdown text (`modal` is the modal table from [`modal_table`]).
-pub fn report_md(study: &Study, sweep: &StudyResult, modal: &str) -> String {
+pub fn report_md(
+    study: &Study,
+    sweep: &StudyResult,
+    modal: &str,
+    envelope: Option<&Envelope>,
+) -> String {
     let (cases, roads, speeds, seeds) =
         (&study.cases, &study.roads, &study.speeds_kmh, &study.seeds);
     let headline = study.headline_model();
@@ -385,6 +462,9 @@ pub fn report_md(study: &Study, sweep: &StudyResult, modal: &str) -> String {
                 let _ = writeln!(s, "{line}");
             }
         }
+    }
+    if let Some(e) = envelope {
+        s.push_str(&envelope_md(e, headline));
     }
     // Simulated vs spectral agreement, per model.
     let _ = writeln!(
@@ -484,7 +564,8 @@ pub fn report_md(study: &Study, sweep: &StudyResult, modal: &str) -> String {
         "## Plots\n\n- `dlc_by_tire_set.svg/.png`: front and rear DLC per tire set for each road at {:.0} km/h (model `{headline}`)\n\
          - `tradeoff.svg/.png`: comfort (Wk RMS) against road holding (front DLC) per tire set (model `{headline}`)\n\
          - `liftoff_vs_speed.svg/.png`: lift-off fraction against speed on the roughest road (model `{headline}`)\n\
-         - `modes_heatmap.svg/.png`: natural frequencies per mode and tire set (the paper's Fig. 4)\n",
+         - `modes_heatmap.svg/.png`: natural frequencies per mode and tire set (the paper's Fig. 4)\n\
+         - `envelope.svg/.png`: the safe-speed envelope per tire set and road class (model `{headline}`, when the study has class roads)\n",
         mid(speeds)
     );
     s

@@ -223,7 +223,11 @@ pub fn ranking_verdict(r: &Ranking, headline: &Ranking) -> (f64, Verdict) {
     let tau = r.tau(headline);
     let v = if tau < 0.0 {
         Verdict::Flips
-    } else if !(tau >= TAU_HOLDS) || r.best() != headline.best() || r.worst() != headline.worst() {
+    } else if tau.is_nan()
+        || tau < TAU_HOLDS
+        || r.best() != headline.best()
+        || r.worst() != headline.worst()
+    {
         Verdict::Reorders
     } else if same_size(r.spread(), headline.spread()) {
         Verdict::Holds

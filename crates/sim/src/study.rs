@@ -260,6 +260,50 @@ impl Study {
         Ok(jobs)
     }
 
+    /// The ISO 8608 class presets among the study's roads (generators of free length with a
+    /// class): the roads a safe-speed envelope is computed for.
+    pub fn class_roads(&self) -> Vec<Iso8608Class> {
+        self.roads
+            .iter()
+            .filter_map(|r| match &r.source {
+                RoadSource::Generator {
+                    spec,
+                    fixed_length: false,
+                } if *spec == RoadSpec::class_preset(spec.class?) => spec.class,
+                _ => None,
+            })
+            .collect()
+    }
+
+    /// The safe-speed envelope of the study's tire sets on its class roads in the headline
+    /// model (threshold 1e-3; a 20 km/h scan that stops at the first unsafe speed, then bisection
+    /// to 0.5 km/h; confirmation drives of the study's length on its seeds). `None` without class roads.
+    ///
+    /// # Errors
+    /// As [`crate::envelope::envelope`].
+    pub fn envelope(
+        &self,
+        cancel: Option<&CancelToken>,
+    ) -> SimResult<Option<crate::envelope::Envelope>> {
+        let classes = self.class_roads();
+        if classes.is_empty() {
+            return Ok(None);
+        }
+        let options = crate::envelope::EnvelopeOptions {
+            confirm_length_m: self.length_m,
+            confirm_seeds: self.seeds.clone(),
+            model: self
+                .models
+                .iter()
+                .find(|m| m.name == self.headline_model())
+                .cloned(),
+            stop_at_first: true,
+            grid_step_kmh: 20.0,
+            ..Default::default()
+        };
+        crate::envelope::envelope(&self.cases, &classes, &self.settings, &options, cancel).map(Some)
+    }
+
     /// The rung a report headlines: [`HEADLINE_MODEL`] if the study has it, else the first.
     pub fn headline_model(&self) -> &str {
         self.models
