@@ -1,14 +1,16 @@
 //! A tire sweep as a library call: three of the paper's tire sets on ISO classes B and C at two
-//! speeds over three road realisations (common random numbers), ranked by front-axle dynamic
-//! load coefficient, with the paired difference of the best and worst set.
+//! speeds over three road realisations (common random numbers), in the headline model form
+//! `realistic`, ranked by front-axle dynamic load coefficient, with the paired difference of the
+//! best and worst set.
 //! Run: `cargo run --release --example sweep`
 
 use ridesim_road::Iso8608Class;
 use ridesim_sim::stats::paired_relative_difference_pct;
-use ridesim_sim::{Case, Study, StudyCase, StudyOptions, StudyRoad};
+use ridesim_sim::{Case, Study, StudyCase, StudyOptions, StudyRoad, find_model};
 
 fn main() -> Result<(), ridesim_sim::SimError> {
     let mut study = Study::paper_default();
+    study.models = vec![find_model("realistic")?];
     study.cases = [1, 4, 9]
         .into_iter()
         .map(|n| {
