@@ -821,6 +821,40 @@ mod tests {
     }
 
     #[test]
+    fn validity_flags_follow_their_limits() {
+        // A drive on class E at 110 km/h lifts the wheels far more than 1 % of the time; class A
+        // at 50 km/h never.
+        let mut s = small();
+        s.roads = vec![
+            StudyRoad::class(Iso8608Class::A),
+            StudyRoad::class(Iso8608Class::E),
+        ];
+        s.speeds_kmh = vec![110.0];
+        s.seeds = vec![1];
+        s.cases.truncate(1);
+        let r = s.run(&StudyOptions::default()).unwrap();
+        let a = r.runs.iter().find(|x| x.road == "class A").unwrap();
+        let e = r.runs.iter().find(|x| x.road == "class E").unwrap();
+        assert!(a.flags.is_empty(), "{:?}", a.flags);
+        assert!(e.flags.contains(&"airborne".to_string()), "{:?}", e.flags);
+        assert!(
+            e.flags.contains(&"non_gaussian".to_string()),
+            "{:?}",
+            e.flags
+        );
+        let agg = r.aggregates.iter().find(|x| x.road == "class E").unwrap();
+        assert_eq!(agg.flags, e.flags);
+        // The limits themselves, on a summary with one wheel airborne 1.5 % of the time.
+        let mut sim = e.simulated.clone();
+        for w in Wheel::ALL {
+            sim.wheels.get_mut(w.key()).unwrap().lift_off_fraction = 0.0;
+        }
+        assert!(run_flags(&sim, None).is_empty());
+        sim.wheels.get_mut("rl").unwrap().lift_off_fraction = 0.015;
+        assert_eq!(run_flags(&sim, None), ["airborne"]);
+    }
+
+    #[test]
     fn bad_lists_are_refused_before_any_work() {
         let mut s = small();
         s.speeds_kmh = vec![50.0, 0.0];
