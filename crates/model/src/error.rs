@@ -7,7 +7,7 @@ use thiserror::Error;
 #[non_exhaustive]
 pub enum ModelError {
     /// A numeric parameter is out of its physical range (or not finite).
-    #[error("{field} must be {requirement}, got {value} {unit}")]
+    #[error("{field} must be {requirement}, got {} {unit}", readable(*value))]
     InvalidParameter {
         /// Field name as written in the JSON file (e.g. `sprung_mass_kg`).
         field: String,
@@ -49,3 +49,14 @@ pub enum ModelError {
 
 /// Result alias for the model crate.
 pub type ModelResult<T> = Result<T, ModelError>;
+
+/// A number as an error message shows it: plain for ordinary magnitudes, scientific for very
+/// large or small ones (1e308 is `1e308`, not 309 digits).
+pub fn readable(value: f64) -> String {
+    let a = value.abs();
+    if value.is_finite() && a != 0.0 && !(1e-4..1e7).contains(&a) {
+        format!("{value:e}")
+    } else {
+        format!("{value}")
+    }
+}

@@ -39,14 +39,17 @@ mod params;
 mod presets;
 mod wheel;
 
-pub use error::{ModelError, ModelResult};
+pub use error::{ModelError, ModelResult, readable};
 pub use frf::{CMat7, Frf7x4};
 pub use modal::{DofValues, Mode, ModeLabel, label_mode, undamped_modes};
 pub use model::{
     BodySpec, CornerSpec, Footprint, Mat7, Mat7x4, Mat14, Mat14x8, Model, ModelOptions,
     STANDARD_GRAVITY_M_PER_S2, Vec7,
 };
-pub use params::{Construction, Tire, TireSet, VehicleParams, radius_from_size_m, tires_from_json};
+pub use params::{
+    Construction, PHYSICAL_RANGES, PhysicalRange, Tire, TireSet, VehicleParams, radius_from_size_m,
+    tires_from_json,
+};
 pub use presets::{
     PAPER_SCENARIOS_JSON, PAPER_TIRES_JSON, PAPER_VEHICLE_JSON, Scenario, find_tire,
     paper_scenario, paper_scenarios, paper_tires, paper_vehicle, scenario_tire_set,

@@ -249,15 +249,8 @@ impl Model {
                 },
             }
         });
-        if let Some(zeta) = options.tire_damping_ratio
-            && !(zeta.is_finite() && zeta >= 0.0)
-        {
-            return Err(ModelError::InvalidParameter {
-                field: "tire_damping_ratio".into(),
-                value: zeta,
-                unit: "",
-                requirement: ">= 0",
-            });
+        if let Some(zeta) = options.tire_damping_ratio {
+            crate::params::in_range("tire_damping_ratio", "tire_damping_ratio", zeta, "")?;
         }
         let body = BodySpec {
             sprung_mass_kg: params.sprung_mass_kg,
@@ -270,14 +263,7 @@ impl Model {
         model.footprint_length_m = match options.footprint {
             Footprint::Point => Corners::from_fn(|_| 0.0),
             Footprint::Length { length_m } => {
-                if !(length_m.is_finite() && length_m > 0.0) {
-                    return Err(ModelError::InvalidParameter {
-                        field: "footprint.length_m".into(),
-                        value: length_m,
-                        unit: "m",
-                        requirement: "> 0",
-                    });
-                }
+                crate::params::in_range("footprint.length_m", "footprint_length_m", length_m, "m")?;
                 Corners::from_fn(|_| length_m)
             }
             Footprint::StaticDeflection => {

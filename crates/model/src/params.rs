@@ -85,6 +85,25 @@ impl Tire {
         if let Some(r) = self.unloaded_radius_m {
             positive(&format!("{prefix}.unloaded_radius_m"), r, "m")?;
         }
+        for (field, value, unit) in [
+            (
+                "vertical_stiffness_n_per_m",
+                self.vertical_stiffness_n_per_m,
+                "N/m",
+            ),
+            ("damping_n_s_per_m", self.damping_n_s_per_m, "N·s/m"),
+            ("pressure_pa", self.pressure_pa, "Pa"),
+        ] {
+            in_range(&format!("{prefix}.{field}"), field, value, unit)?;
+        }
+        if let Some(r) = self.unloaded_radius_m {
+            in_range(
+                &format!("{prefix}.unloaded_radius_m"),
+                "unloaded_radius_m",
+                r,
+                "m",
+            )?;
+        }
         Ok(())
     }
 
@@ -202,6 +221,71 @@ pub(crate) fn positive(field: &str, value: f64, unit: &'static str) -> ModelResu
     }
 }
 
+/// The physical range of a vehicle or tire parameter: generous bounds that every road vehicle
+/// satisfies (from a 10 kg toy to a 100 t truck). A value outside is refused as non-physical:
+/// the model would still compute, but with infinite accelerations or overflowing loads.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PhysicalRange {
+    /// Smallest accepted value.
+    pub min: f64,
+    /// Largest accepted value.
+    pub max: f64,
+    /// The requirement as the error message states it.
+    pub requirement: &'static str,
+}
+
+/// The physical ranges of [`VehicleParams`] and [`Tire`] fields, by field name (the same name in
+/// every prefix: `tires.front.vertical_stiffness_n_per_m` uses `vertical_stiffness_n_per_m`).
+pub const PHYSICAL_RANGES: [(&str, PhysicalRange); 14] = {
+    const fn r(min: f64, max: f64, requirement: &'static str) -> PhysicalRange {
+        PhysicalRange {
+            min,
+            max,
+            requirement,
+        }
+    }
+    [
+        ("sprung_mass_kg", r(10.0, 1e5, "in [10, 1e5] kg")),
+        ("unsprung_mass_kg", r(0.5, 5e3, "in [0.5, 5e3] kg")),
+        ("inertia_kg_m2", r(0.1, 1e7, "in [0.1, 1e7] kg·m²")),
+        ("cg_to_axle_m", r(0.05, 20.0, "in [0.05, 20] m")),
+        ("track_m", r(0.1, 10.0, "in [0.1, 10] m")),
+        ("spring_n_per_m", r(100.0, 1e8, "in [100, 1e8] N/m")),
+        ("damper_n_s_per_m", r(0.0, 1e6, "in [0, 1e6] N·s/m")),
+        (
+            "anti_roll_bar_n_m_per_rad",
+            r(0.0, 1e8, "in [0, 1e8] N·m/rad"),
+        ),
+        (
+            "vertical_stiffness_n_per_m",
+            r(1e3, 1e8, "in [1e3, 1e8] N/m"),
+        ),
+        ("damping_n_s_per_m", r(0.0, 1e5, "in [0, 1e5] N·s/m")),
+        ("pressure_pa", r(0.0, 1e7, "in [0, 1e7] Pa")),
+        ("unloaded_radius_m", r(0.05, 3.0, "in [0.05, 3] m")),
+        ("tire_damping_ratio", r(0.0, 2.0, "in [0, 2]")),
+        ("footprint_length_m", r(1e-3, 2.0, "in [1e-3, 2] m")),
+    ]
+};
+
+/// Checks `value` of `field` against the physical range `kind` of [`PHYSICAL_RANGES`].
+pub(crate) fn in_range(field: &str, kind: &str, value: f64, unit: &'static str) -> ModelResult<()> {
+    check_finite(field, value, unit)?;
+    let Some((_, r)) = PHYSICAL_RANGES.iter().find(|(k, _)| *k == kind) else {
+        return Ok(());
+    };
+    if (r.min..=r.max).contains(&value) {
+        Ok(())
+    } else {
+        Err(ModelError::InvalidParameter {
+            field: field.to_string(),
+            value,
+            unit,
+            requirement: r.requirement,
+        })
+    }
+}
+
 pub(crate) fn non_negative(field: &str, value: f64, unit: &'static str) -> ModelResult<()> {
     check_finite(field, value, unit)?;
     if value >= 0.0 {
@@ -295,6 +379,90 @@ impl VehicleParams {
             self.rear_anti_roll_bar_n_m_per_rad,
             "N·m/rad",
         )?;
+        for (field, kind, value, unit) in [
+            (
+                "sprung_mass_kg",
+                "sprung_mass_kg",
+                self.sprung_mass_kg,
+                "kg",
+            ),
+            (
+                "roll_inertia_kg_m2",
+                "inertia_kg_m2",
+                self.roll_inertia_kg_m2,
+                "kg·m²",
+            ),
+            (
+                "pitch_inertia_kg_m2",
+                "inertia_kg_m2",
+                self.pitch_inertia_kg_m2,
+                "kg·m²",
+            ),
+            (
+                "front_unsprung_mass_kg",
+                "unsprung_mass_kg",
+                self.front_unsprung_mass_kg,
+                "kg",
+            ),
+            (
+                "rear_unsprung_mass_kg",
+                "unsprung_mass_kg",
+                self.rear_unsprung_mass_kg,
+                "kg",
+            ),
+            (
+                "cg_to_front_axle_m",
+                "cg_to_axle_m",
+                self.cg_to_front_axle_m,
+                "m",
+            ),
+            (
+                "cg_to_rear_axle_m",
+                "cg_to_axle_m",
+                self.cg_to_rear_axle_m,
+                "m",
+            ),
+            ("front_track_m", "track_m", self.front_track_m, "m"),
+            ("rear_track_m", "track_m", self.rear_track_m, "m"),
+            (
+                "front_spring_n_per_m",
+                "spring_n_per_m",
+                self.front_spring_n_per_m,
+                "N/m",
+            ),
+            (
+                "rear_spring_n_per_m",
+                "spring_n_per_m",
+                self.rear_spring_n_per_m,
+                "N/m",
+            ),
+            (
+                "front_damper_n_s_per_m",
+                "damper_n_s_per_m",
+                self.front_damper_n_s_per_m,
+                "N·s/m",
+            ),
+            (
+                "rear_damper_n_s_per_m",
+                "damper_n_s_per_m",
+                self.rear_damper_n_s_per_m,
+                "N·s/m",
+            ),
+            (
+                "front_anti_roll_bar_n_m_per_rad",
+                "anti_roll_bar_n_m_per_rad",
+                self.front_anti_roll_bar_n_m_per_rad,
+                "N·m/rad",
+            ),
+            (
+                "rear_anti_roll_bar_n_m_per_rad",
+                "anti_roll_bar_n_m_per_rad",
+                self.rear_anti_roll_bar_n_m_per_rad,
+                "N·m/rad",
+            ),
+        ] {
+            in_range(field, kind, value, unit)?;
+        }
         self.tires.front.validate("tires.front")?;
         self.tires.rear.validate("tires.rear")?;
         Ok(())
@@ -493,10 +661,15 @@ mod tests {
                 let e2 = Model::new(&p, ModelOptions::default()).unwrap_err();
                 assert_eq!(e2.to_string(), text);
             }
-            // Zero where allowed, and any positive value, pass.
+            // Zero where allowed, and a positive value in the physical range, pass; a value far
+            // beyond any road vehicle (1e30, e.g. a damper of 1e30 N·s/m) is refused.
             let mut p = paper_vehicle();
-            *get(&mut p) = if zero_ok { 0.0 } else { 1.0 };
+            let nominal = *get(&mut p);
+            *get(&mut p) = if zero_ok { 0.0 } else { 1.01 * nominal };
             p.validate().unwrap();
+            *get(&mut p) = 1e30;
+            let e = p.validate().unwrap_err().to_string();
+            assert!(e.starts_with(&format!("{name} must be in [")), "{e}");
         }
     }
 
