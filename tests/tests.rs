@@ -23,3 +23,5 @@ mod cli_any_road;
 mod cli_envelope;
 // The model ladder: footprint, realistic damping, CRN across rungs, robustness report.
 mod ladder;
+// Hostile road files and flags end to end: exit 2, one line, nothing written (issue 12).
+mod hostile_road;

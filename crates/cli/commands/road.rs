@@ -9,11 +9,36 @@ use ridesim_road::{
     analyze, generate,
 };
 use ridesim_sim::RoadSource;
-use ridesim_sim::case::read_text;
 use ridesim_sim::output::write_atomic;
 use ridesim_sim::plot::psd::PsdFigure;
 use std::fmt::Write as _;
+use std::io::Write as _;
 use std::path::{Path, PathBuf};
+
+/// A path for a message, with control characters escaped (`\n`, `\u{1b}`) so that a hostile
+/// file name cannot break the one-line error or reach the terminal raw.
+fn shown(path: &Path) -> String {
+    let mut out = String::new();
+    for c in path.display().to_string().chars() {
+        if c.is_control() {
+            out.extend(c.escape_debug());
+        } else {
+            out.push(c);
+        }
+    }
+    out
+}
+
+/// Writes `text` to a locked stdout. A closed stdout (a broken pipe: `ridesim ... | head -0`)
+/// ends the output quietly, as success; any other write error is returned.
+fn emit(text: &str) -> Result<()> {
+    let mut out = std::io::stdout().lock();
+    match write!(out, "{text}").and_then(|()| out.flush()) {
+        Ok(()) => Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+        Err(e) => Err(anyhow::Error::new(e).context("cannot write to stdout")),
+    }
+}
 
 /// The default track width for the coherence: the paper vehicle's mean track, m.
 pub fn default_track_m() -> f64 {
@@ -138,7 +163,7 @@ fn format_of(path: &Path, format: Option<ProfileFormat>) -> Result<ProfileFormat
         Some("crg") => Ok(ProfileFormat::Crg),
         _ => bail!(
             "cannot tell the format of {} from its extension: use .csv or .crg, or --format csv|crg|crg-binary",
-            path.display()
+            shown(path)
         ),
     }
 }
@@ -160,9 +185,9 @@ pub fn describe(spec: &RoadSpec) -> String {
 }
 
 fn run_generate(args: GenerateArgs) -> Result<()> {
-    if !args.road.names_a_road() {
-        bail!("road generate needs --road FILE, --class A..H or --gd-n0-m3 VALUE");
-    }
+    // Without --road, --class or --gd-n0-m3 the road is class C (RoadOptions::source); the
+    // status line says so.
+    let defaulted = !args.road.names_a_road();
     let format = format_of(&args.out, args.format)?;
     let track_m = track_or_default(args.track_m)?;
     let spec = match args.road.source(true)? {
@@ -207,9 +232,9 @@ fn run_generate(args: GenerateArgs) -> Result<()> {
     };
     write_atomic(&args.out, &bytes)?;
     let rms = |z: &[f64]| (z.iter().map(|v| v * v).sum::<f64>() / z.len() as f64).sqrt();
-    println!(
+    let status = format!(
         "wrote {}: {}, {} samples over {} m at dx {} m, seed {}, {} coherence (B = {track_m} m), {} amplitudes; RMS left {:.2} mm, right {:.2} mm (target {:.2} mm in the band)",
-        args.out.display(),
+        shown(&args.out),
         describe(&spec),
         profile.len(),
         profile.length_m(),
@@ -221,13 +246,20 @@ fn run_generate(args: GenerateArgs) -> Result<()> {
         rms(&profile.right_m) * 1e3,
         spec.band_variance_m2().sqrt() * 1e3,
     );
-    Ok(())
+    // On stdout for now (scripts read it); a closed stdout is not an error once the file is
+    // written.
+    let note = if defaulted {
+        " (no road named: class C, the default)"
+    } else {
+        ""
+    };
+    emit(&format!("{status}{note}\n"))
 }
 
 fn run_analyze(args: AnalyzeArgs) -> Result<()> {
     let track_m = track_or_default(args.track_m)?;
     let model: CoherenceModel = args.coherence.parse()?;
-    let what = format!("profile {}", args.file.display());
+    let what = format!("profile {}", shown(&args.file));
     let is_crg = args
         .file
         .extension()
@@ -235,10 +267,12 @@ fn run_analyze(args: AnalyzeArgs) -> Result<()> {
         .is_some_and(|e| e.eq_ignore_ascii_case("crg"));
     let profile = if is_crg {
         let bytes = std::fs::read(&args.file)
-            .with_context(|| format!("cannot read {}", args.file.display()))?;
+            .with_context(|| format!("cannot read {}", shown(&args.file)))?;
         TwoTrackProfile::from_opencrg(&bytes, &what, args.track_m)?
     } else {
-        TwoTrackProfile::from_csv(&read_text(&args.file)?, &what)?
+        let text = std::fs::read_to_string(&args.file)
+            .with_context(|| format!("cannot read {}", shown(&args.file)))?;
+        TwoTrackProfile::from_csv(&text, &what)?
     };
     let options = AnalysisOptions {
         segment_samples: args.segment_samples,
@@ -249,14 +283,14 @@ fn run_analyze(args: AnalyzeArgs) -> Result<()> {
     if let Some(path) = &args.plot {
         let fig = PsdFigure::new(&a, &args.file.display().to_string());
         ridesim_sim::plot::save(path, &fig)?;
-        eprintln!("ridesim: wrote PSD plot {}", path.display());
+        eprintln!("ridesim: wrote PSD plot {}", shown(path));
     }
     if let Some(path) = &args.psd_out {
         write_atomic(path, &psd_csv(&a)?)?;
-        eprintln!("ridesim: wrote PSD table {}", path.display());
+        eprintln!("ridesim: wrote PSD table {}", shown(path));
     }
     match args.format {
-        AnalyzeFormat::Table => print!("{}", table(&a, &args, model, track_m, &profile)),
+        AnalyzeFormat::Table => emit(&table(&a, &args, model, track_m, &profile))?,
         AnalyzeFormat::Json => {
             let mut v = serde_json::to_value(&a)?;
             if let Some(o) = v.as_object_mut() {
@@ -276,7 +310,7 @@ fn run_analyze(args: AnalyzeArgs) -> Result<()> {
                 o.insert("reference_track_m".into(), track_m.into());
                 o.insert("reference_coherency".into(), reference.into());
             }
-            println!("{}", serde_json::to_string_pretty(&v)?);
+            emit(&format!("{}\n", serde_json::to_string_pretty(&v)?))?;
         }
     }
     Ok(())
@@ -346,7 +380,7 @@ fn table(
     let _ = writeln!(
         s,
         "Road profile {}: {} m at dx {} m ({} samples per track)",
-        args.file.display(),
+        shown(&args.file),
         a.length_m,
         a.dx_m,
         p.len()

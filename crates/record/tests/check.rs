@@ -323,8 +323,50 @@ fn a_corrupt_record_length_does_not_allocate_it() {
 #[test]
 fn bad_contents_are_found() {
     // A hand-made file: publish time ≠ log time, a JSON timestamp ≠ log time, a null, an
-    // orphan frame, a schemaless JSON channel, a wrong schema on a ridesim topic.
-    let mut w = mcap::Writer::new(Cursor::new(Vec::new())).unwrap();
+    // orphan frame, a schemaless JSON channel, a wrong schema on a ridesim topic. Written as
+    // ridesim's recorder would name itself, so that ridesim's conventions (publish time = log
+    // time) are errors; in another library's file they are warnings.
+    let bytes = bad_contents_file(LIBRARY);
+    let c = check_bytes(&bytes);
+    for needle in [
+        "publish time 2000000001 ns differs from log time 2000000000 ns (channel 2)",
+        "/raw: JSON timestamp Some(3000000000) ns differs from the log time 2000000000 ns",
+        "/raw: message at 2000000000 ns has null (non-finite) values",
+        "1 null (non-finite) values in JSON messages",
+        "frames not reachable from `world` through /tf: ghost, wheel",
+        "/tf: schema \"ridesim.Wheel\", expected \"foxglove.FrameTransforms\"",
+    ] {
+        assert!(
+            c.errors.iter().any(|e| e == needle),
+            "{needle}: {:?}",
+            c.errors
+        );
+    }
+    assert_eq!(c.errors.len(), 6, "{:?}", c.errors);
+    assert_eq!(
+        c.warnings,
+        ["/raw: schemaless JSON (the 3D panel cannot recognise it)"]
+    );
+    assert_eq!(c.channel("/raw").unwrap().schema_name, None);
+
+    // Another library's file: the publish time is legal MCAP, a warning.
+    let c = check_bytes(&bad_contents_file("some-other-writer"));
+    assert_eq!(c.errors.len(), 5, "{:?}", c.errors);
+    assert!(!c.errors.iter().any(|e| e.starts_with("publish time")));
+    assert_eq!(
+        c.warnings,
+        [
+            "1 publish times differ from their log times (ridesim never writes that)",
+            "/raw: schemaless JSON (the 3D panel cannot recognise it)"
+        ]
+    );
+}
+
+fn bad_contents_file(library: &str) -> Vec<u8> {
+    let mut w = mcap::WriteOptions::new()
+        .library(library)
+        .create(Cursor::new(Vec::new()))
+        .unwrap();
     let schema = w
         .add_schema("ridesim.Wheel", SCHEMA_ENCODING, b"{}")
         .unwrap();
@@ -349,29 +391,7 @@ fn bad_contents_are_found() {
     )
     .unwrap();
     w.finish().unwrap();
-    let bytes = w.into_inner().into_inner();
-
-    let c = check_bytes(&bytes);
-    for needle in [
-        "publish time 2000000001 ns differs from log time 2000000000 ns (channel 2)",
-        "/raw: JSON timestamp Some(3000000000) ns differs from the log time 2000000000 ns",
-        "/raw: message at 2000000000 ns has null (non-finite) values",
-        "1 null (non-finite) values in JSON messages",
-        "frames not reachable from `world` through /tf: ghost, wheel",
-        "/tf: schema \"ridesim.Wheel\", expected \"foxglove.FrameTransforms\"",
-    ] {
-        assert!(
-            c.errors.iter().any(|e| e == needle),
-            "{needle}: {:?}",
-            c.errors
-        );
-    }
-    assert_eq!(c.errors.len(), 6, "{:?}", c.errors);
-    assert_eq!(
-        c.warnings,
-        ["/raw: schemaless JSON (the 3D panel cannot recognise it)"]
-    );
-    assert_eq!(c.channel("/raw").unwrap().schema_name, None);
+    w.into_inner().into_inner()
 }
 
 #[test]

@@ -6,8 +6,8 @@
 //! wheel slightly outside ±B/2 still sees its track. An empty `$ROAD_CRG_MODS` block keeps the
 //! heights as written (the C-API's default modifiers would shift them so that z(0, 0) = 0).
 
-use crate::error::{RoadError, RoadResult, positive};
-use crate::profile::TwoTrackProfile;
+use crate::error::{RoadError, RoadResult, num, positive};
+use crate::profile::{MAX_DX_M, MAX_READ_SAMPLES, MIN_DX_M, TwoTrackProfile};
 use std::fmt::Write as _;
 
 /// OpenCRG payload encoding.
@@ -19,8 +19,9 @@ pub enum CrgFormat {
     Binary,
 }
 
-/// Number of samples [`TwoTrackProfile::from_opencrg`] accepts, at most.
-const MAX_READ_SAMPLES: usize = 50_000_000;
+/// Most grid values (cross sections × long sections) an OpenCRG file may declare for
+/// [`TwoTrackProfile::from_opencrg`]: 1e8, 400 MB of f32 in the reader.
+pub const MAX_GRID_VALUES: usize = 100_000_000;
 
 /// Longest header record the format allows, characters.
 const MAX_HEADER_CHARS: usize = 72;
@@ -100,6 +101,248 @@ impl TwoTrackProfile {
     }
 }
 
+/// The header values the `opencrg` reader sizes its arrays from, read the way it reads them
+/// (its `parse` module, after the ASAM C-API's `crgLoader.c`): the top-level file's `$ROAD_CRG`
+/// keys, the `$KD_Definition` format and channels, and where the `$$$$` data section starts.
+#[derive(Debug, Default)]
+struct CrgHeader {
+    start_u: Option<f64>,
+    end_u: Option<f64>,
+    u_increment: Option<f64>,
+    /// The `#:` code: (records padded to 80 bytes `L`, double `D`, ASCII `F`).
+    format: Option<(bool, bool, bool)>,
+    /// `D:` lines: every one is a column of a record.
+    channels: usize,
+    /// `D:` lines naming a long section: the grid's v nodes.
+    long_sections: usize,
+    /// Byte offset of the data section, after the `$$$$` line.
+    data_at: Option<usize>,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum HeaderSection {
+    None,
+    Comment,
+    Road,
+    DataDef,
+    Other,
+}
+
+/// The line at `pos` without its terminator (`\r\n`, `\n` or `\r`) and the offset after it.
+fn split_line(data: &[u8], pos: usize) -> (&[u8], usize) {
+    let rest = &data[pos..];
+    let Some(end) = rest.iter().position(|&b| b == b'\n' || b == b'\r') else {
+        return (rest, data.len());
+    };
+    let skip = if rest[end] == b'\r' && rest.get(end + 1) == Some(&b'\n') {
+        2
+    } else {
+        1
+    };
+    (&rest[..end], pos + end + skip)
+}
+
+/// C `atof` on the longest numeric prefix (as the reader parses header values); `None` without
+/// a digit.
+fn c_atof(s: &str) -> Option<f64> {
+    let b = s.as_bytes();
+    let start = b
+        .iter()
+        .position(|c| !c.is_ascii_whitespace())
+        .unwrap_or(b.len());
+    let mut i = start;
+    let digits = |i: &mut usize| {
+        let from = *i;
+        while *i < b.len() && b[*i].is_ascii_digit() {
+            *i += 1;
+        }
+        *i - from
+    };
+    if i < b.len() && matches!(b[i], b'+' | b'-') {
+        i += 1;
+    }
+    let mut mantissa = digits(&mut i);
+    if i < b.len() && b[i] == b'.' {
+        i += 1;
+        mantissa += digits(&mut i);
+    }
+    if mantissa == 0 {
+        return None;
+    }
+    if i < b.len() && matches!(b[i], b'e' | b'E') {
+        let mut j = i + 1;
+        if j < b.len() && matches!(b[j], b'+' | b'-') {
+            j += 1;
+        }
+        if digits(&mut j) > 0 {
+            i = j;
+        }
+    }
+    s[start..i].parse().ok()
+}
+
+impl CrgHeader {
+    /// Scans the header up to the data section. Lines the reader would reject are skipped:
+    /// it reports them itself.
+    fn scan(bytes: &[u8]) -> CrgHeader {
+        let mut h = CrgHeader::default();
+        let mut section = HeaderSection::None;
+        let mut pos = 0;
+        while pos < bytes.len() {
+            let (raw, next) = split_line(bytes, pos);
+            pos = next;
+            let text = String::from_utf8_lossy(raw);
+            let line = text.as_ref();
+            if section == HeaderSection::Comment {
+                if line.starts_with('$') {
+                    section = HeaderSection::None;
+                }
+                continue;
+            }
+            let tag = line.trim_start_matches(' ');
+            if tag.is_empty() || tag.starts_with('*') {
+                continue;
+            }
+            if tag.starts_with('$') {
+                if section != HeaderSection::None {
+                    section = HeaderSection::None;
+                    continue;
+                }
+                let up = tag.to_ascii_uppercase();
+                section = if up.starts_with("$ROAD_CRG_FILE") {
+                    // Includes: the reader refuses them (no include loader); nothing to size.
+                    return CrgHeader::default();
+                } else if ["$ROAD_CRG_MODS", "$ROAD_CRG_OPTS", "$ROAD_CRG_MPRO"]
+                    .iter()
+                    .any(|t| up.starts_with(t))
+                {
+                    HeaderSection::Other
+                } else if up.starts_with("$ROAD_CRG") {
+                    HeaderSection::Road
+                } else if up.starts_with("$CT") {
+                    HeaderSection::Comment
+                } else if up.starts_with("$KD_DEFINITION") {
+                    HeaderSection::DataDef
+                } else if up.starts_with("$$$$") {
+                    h.data_at = Some(pos);
+                    return h;
+                } else {
+                    HeaderSection::None
+                };
+                continue;
+            }
+            match section {
+                HeaderSection::Road => {
+                    let Some((key, value)) = line.split_once('=') else {
+                        continue;
+                    };
+                    let slot = match key.trim().to_ascii_lowercase().as_str() {
+                        "reference_line_start_u" => &mut h.start_u,
+                        "reference_line_end_u" => &mut h.end_u,
+                        "reference_line_increment" => &mut h.u_increment,
+                        _ => continue,
+                    };
+                    if let Some(v) = c_atof(value) {
+                        *slot = Some(v);
+                    }
+                }
+                HeaderSection::DataDef => {
+                    let head = tag.get(..2).unwrap_or("").to_ascii_uppercase();
+                    let body = &tag[head.len()..];
+                    if head == "#:" {
+                        let code: String = body.chars().take(4).collect();
+                        h.format =
+                            Some((code.contains('L'), code.contains('D'), code.contains('F')));
+                    } else if head == "D:" {
+                        h.channels += 1;
+                        let def = body.split('!').next().unwrap_or("");
+                        if def.to_ascii_lowercase().contains("long section") {
+                            h.long_sections += 1;
+                        }
+                    }
+                }
+                _ => {}
+            }
+        }
+        h
+    }
+
+    /// The number of cross sections the header declares (`REFERENCE_LINE_END_U`, `_START_U`
+    /// and `_INCREMENT`, with the reader's defaults 0 and 0.01 m and its rounding), if it
+    /// declares one the reader accepts; as f64, since it may exceed every integer type.
+    fn declared_cross_sections(&self) -> Option<f64> {
+        let end = self.end_u?;
+        let steps = (end - self.start_u.unwrap_or(0.0)) / self.u_increment.unwrap_or(0.01) + 0.5;
+        (steps >= 0.0 && steps.is_finite()).then(|| steps.floor() + 1.0)
+    }
+
+    /// `REFERENCE_LINE_END_U = …` with the start and increment it is counted from, for
+    /// messages.
+    fn declaration(&self) -> String {
+        format!(
+            "REFERENCE_LINE_END_U = {} m (START_U {} m, INCREMENT {} m)",
+            num(self.end_u.unwrap_or(f64::NAN)),
+            num(self.start_u.unwrap_or(0.0)),
+            num(self.u_increment.unwrap_or(0.01))
+        )
+    }
+
+    /// Refuses, before the reader allocates anything, a grid larger than the limits
+    /// ([`MAX_READ_SAMPLES`] cross sections, [`MAX_GRID_VALUES`] values) or than the binary
+    /// data section holds, and an increment outside [`MIN_DX_M`]..=[`MAX_DX_M`].
+    fn check(&self, bytes: &[u8], what: &str) -> RoadResult<()> {
+        let (Some(data_at), Some((long, double, ascii))) = (self.data_at, self.format) else {
+            return Ok(()); // No data or no format: the reader refuses the file.
+        };
+        if let Some(inc) = self.u_increment
+            && !(MIN_DX_M..=MAX_DX_M).contains(&inc)
+        {
+            return Err(RoadError::Inconsistent(format!(
+                "{what}: OpenCRG REFERENCE_LINE_INCREMENT must be in [{MIN_DX_M:e}, {MAX_DX_M}] m, got {} m",
+                num(inc)
+            )));
+        }
+        let Some(records) = self.declared_cross_sections() else {
+            return Ok(()); // Binary data then fails in the reader before it allocates.
+        };
+        if records > MAX_READ_SAMPLES as f64 {
+            return Err(RoadError::Inconsistent(format!(
+                "{what}: OpenCRG {} declares {} cross sections, more than the limit {MAX_READ_SAMPLES}",
+                self.declaration(),
+                num(records)
+            )));
+        }
+        let records = records as usize;
+        let nv = self.long_sections;
+        let values = records.saturating_mul(nv);
+        if values > MAX_GRID_VALUES {
+            return Err(RoadError::Inconsistent(format!(
+                "{what}: OpenCRG grid of {records} cross sections ({}) × {nv} long sections ($KD_Definition) = {values} values, more than the limit {MAX_GRID_VALUES}",
+                self.declaration()
+            )));
+        }
+        if !ascii {
+            let width = if double { 8 } else { 4 };
+            let packed = width * self.channels;
+            let record = if long {
+                packed.div_ceil(80) * 80
+            } else {
+                packed
+            };
+            let have = bytes.len() - data_at;
+            let need = records.saturating_mul(record);
+            if have < need {
+                return Err(RoadError::Inconsistent(format!(
+                    "{what}: OpenCRG data ends after {} of {records} cross sections ({have} of {need} bytes; {})",
+                    have / record.max(1),
+                    self.declaration()
+                )));
+            }
+        }
+        Ok(())
+    }
+}
+
 impl TwoTrackProfile {
     /// Reads the two wheel paths of an OpenCRG road (any file the ASAM C-API reads, through
     /// the pure-Rust `opencrg` reader): heights at every u node of the grid, on the long lines
@@ -107,10 +350,20 @@ impl TwoTrackProfile {
     /// banking. With `track_m = None` and exactly two long sections (as ridesim writes), the two
     /// sections are the wheel paths; otherwise `track_m` is required.
     ///
+    /// The header is checked before the reader allocates anything: the grid it declares
+    /// (`REFERENCE_LINE_START_U`, `_END_U`, `_INCREMENT` and the `$KD_Definition` channels)
+    /// must have at most [`MAX_READ_SAMPLES`] cross sections and [`MAX_GRID_VALUES`] values,
+    /// and binary data must hold all of it; text data must hold every cross section the
+    /// header declares (a file cut short is refused, not read as a shorter road).
+    ///
     /// # Errors
-    /// An unreadable file ([`RoadError::Parse`] naming `what`), a missing `track_m` for a
-    /// multi-section grid, a wheel path outside the grid's v range or through a NaN hole.
+    /// An unreadable file ([`RoadError::Parse`] naming `what`), a grid beyond the limits or
+    /// beyond its data, a spacing outside [[`MIN_DX_M`], [`MAX_DX_M`]], a missing `track_m`
+    /// for a multi-section grid, a wheel path outside the grid's v range or through a NaN
+    /// hole, heights that are not finite or beyond ±[`crate::MAX_ABS_HEIGHT_M`].
     pub fn from_opencrg(bytes: &[u8], what: &str, track_m: Option<f64>) -> RoadResult<Self> {
+        let header = CrgHeader::scan(bytes);
+        header.check(bytes, what)?;
         let grid = opencrg::CrgGrid::from_bytes(bytes).map_err(|e| RoadError::Parse {
             what: what.to_string(),
             message: format!("OpenCRG: {e}"),
@@ -123,6 +376,15 @@ impl TwoTrackProfile {
                 "{what}: OpenCRG grid has {nu} cross sections, need 2..={MAX_READ_SAMPLES}"
             )));
         }
+        if let Some(declared) = header.declared_cross_sections()
+            && (nu as f64) < declared
+        {
+            return Err(RoadError::Inconsistent(format!(
+                "{what}: OpenCRG data ends after {nu} of {} cross sections ({})",
+                num(declared),
+                header.declaration()
+            )));
+        }
         let (vl, vr) = match track_m {
             Some(b) => {
                 positive("track_m", b, "m")?;
@@ -131,7 +393,9 @@ impl TwoTrackProfile {
             None if nv == 2 => (v1, v0),
             None => {
                 return Err(RoadError::Inconsistent(format!(
-                    "{what}: OpenCRG grid has {nv} long sections (v = {v0}..{v1} m): give the track width to pick the wheel paths"
+                    "{what}: OpenCRG grid has {nv} long sections (v = {}..{} m): give the track width to pick the wheel paths",
+                    num(v0),
+                    num(v1)
                 )));
             }
         };
@@ -139,23 +403,35 @@ impl TwoTrackProfile {
         for v in [vl, vr] {
             if v < v0 - tol || v > v1 + tol {
                 return Err(RoadError::Inconsistent(format!(
-                    "{what}: wheel path v = {v} m is outside the OpenCRG grid v = {v0}..{v1} m (readers would repeat the edge)"
+                    "{what}: wheel path v = {} m is outside the OpenCRG grid v = {}..{} m (readers would repeat the edge)",
+                    num(v),
+                    num(v0),
+                    num(v1)
                 )));
             }
         }
         let du = (u1 - u0) / (nu - 1) as f64;
+        if !(MIN_DX_M..=MAX_DX_M).contains(&du) {
+            return Err(RoadError::Inconsistent(format!(
+                "{what}: OpenCRG cross-section spacing (REFERENCE_LINE_INCREMENT with modifiers) must be in [{MIN_DX_M:e}, {MAX_DX_M}] m, got {} m",
+                num(du)
+            )));
+        }
         let path = |v: f64| -> RoadResult<Vec<f64>> {
             (0..nu)
                 .map(|i| {
                     let u = u0 + i as f64 * du;
                     grid.elevation_at_uv(opencrg::Uv { u, v }).ok_or_else(|| {
                         RoadError::Inconsistent(format!(
-                            "{what}: no OpenCRG height at u = {u} m, v = {v} m (a NaN hole)"
+                            "{what}: no OpenCRG height at u = {} m, v = {} m (a NaN hole)",
+                            num(u),
+                            num(v)
                         ))
                     })
                 })
                 .collect()
         };
         TwoTrackProfile::new(du, path(vl)?, path(vr)?)
+            .map_err(|e| RoadError::Inconsistent(format!("{what}: OpenCRG {e}")))
     }
 }

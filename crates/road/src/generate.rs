@@ -2,8 +2,8 @@
 //! road (so the periodic record never wraps into the used part), with the right track mixed
 //! from the left one and an independent field line by line.
 
-use crate::error::{RoadError, RoadResult, positive};
-use crate::profile::TwoTrackProfile;
+use crate::error::{RoadError, RoadResult, num, positive};
+use crate::profile::{MAX_ABS_HEIGHT_M, TwoTrackProfile};
 use crate::spec::{AmplitudeMode, RoadSpec};
 use rand::{RngExt, SeedableRng};
 use rand_distr::StandardNormal;
@@ -89,7 +89,9 @@ fn uniform_half_width(gamma: f64) -> f64 {
 /// increasing k (left, then independent), so a seed is reproducible on every machine.
 ///
 /// # Errors
-/// Any [`RoadSpec::validate`] error; `track_m` not positive and finite.
+/// Any [`RoadSpec::validate`] error; `track_m` not positive and finite; a generated height
+/// that is not finite or beyond ±[`crate::MAX_ABS_HEIGHT_M`] (an extreme spec within the
+/// limits of `validate`, such as Gd(n0) = 1 m³ with waviness 5 down to n_min = 1e-8 cycles/m).
 pub fn generate(spec: &RoadSpec, track_m: f64) -> RoadResult<TwoTrackProfile> {
     spec.validate()?;
     positive("track_m", track_m, "m")?;
@@ -156,6 +158,24 @@ pub fn generate(spec: &RoadSpec, track_m: f64) -> RoadResult<TwoTrackProfile> {
     }
     let right_m = tracks.pop().unwrap_or_default();
     let left_m = tracks.pop().unwrap_or_default();
+    // The limits of `validate` keep every line finite, but not every road sensible: no spec
+    // may give a NaN or absurd height.
+    for (side, z) in [("left", &left_m), ("right", &right_m)] {
+        if let Some(i) = z
+            .iter()
+            .position(|v| !(v.is_finite() && v.abs() <= MAX_ABS_HEIGHT_M))
+        {
+            return Err(RoadError::Inconsistent(format!(
+                "generated {side} height {} m at s = {} m is not finite or beyond ±{MAX_ABS_HEIGHT_M} m: gd_n0_m3 = {} m^3, waviness {}, band {}–{} cycles/m give no usable road",
+                num(z[i]),
+                num(i as f64 * spec.dx_m),
+                num(spec.effective_gd_n0_m3()),
+                num(spec.waviness),
+                num(spec.n_min_cycles_per_m),
+                num(spec.n_max_cycles_per_m)
+            )));
+        }
+    }
     Ok(TwoTrackProfile {
         dx_m: spec.dx_m,
         left_m,

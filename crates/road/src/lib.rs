@@ -68,10 +68,11 @@ pub use analysis::{
 pub use class::{ISO_N_MAX_CYCLES_PER_M, ISO_N_MIN_CYCLES_PER_M, Iso8608Class, N0_CYCLES_PER_M};
 pub use coherence::{AmmonParameters, CoherenceModel, x_k1};
 pub use crg::CrgFormat;
+pub use crg::MAX_GRID_VALUES;
 pub use error::{RoadError, RoadResult};
 pub use generate::{MIN_CYCLES_OF_N_MIN, enveloping_transfer, fast_fft_len, generate, record_len};
-pub use profile::TwoTrackProfile;
-pub use spec::{AmplitudeMode, MAX_SAMPLES, RoadSpec};
+pub use profile::{MAX_ABS_HEIGHT_M, MAX_DX_M, MAX_READ_SAMPLES, MIN_DX_M, TwoTrackProfile};
+pub use spec::{AmplitudeMode, MAX_ENVELOPING_LENGTH_M, MAX_GD_N0_M3, MAX_SAMPLES, RoadSpec};
 pub use wheels::{FootprintInputs, ProfileIntegral, WheelInputs, drive_length_m};
 
 /// The README's example, compiled and run as a doc test so that it stays correct.

@@ -1,7 +1,22 @@
 //! A two-track road profile on a uniform grid, and its CSV form (`s_m,left_m,right_m`).
 
-use crate::error::{RoadError, RoadResult, positive};
+use crate::error::{RoadError, RoadResult, clip, num, positive};
 use std::fmt::Write as _;
+
+/// Most samples per track a profile read from a file (CSV rows, OpenCRG cross sections) may
+/// have: 2500 km at 5 cm, as [`crate::MAX_SAMPLES`] for generated roads. Larger files are
+/// refused before their samples are allocated.
+pub const MAX_READ_SAMPLES: usize = 50_000_000;
+
+/// Smallest sample spacing of a profile, m (1 µm; also the least `dx_m` of a spec).
+pub const MIN_DX_M: f64 = 1e-6;
+
+/// Largest sample spacing of a profile, m (also the largest `dx_m` of a spec).
+pub const MAX_DX_M: f64 = 100.0;
+
+/// Largest |height| of a profile sample, m: above any road's elevation (a measured profile may
+/// carry its altitude), small enough that squares and sums over any profile stay finite.
+pub const MAX_ABS_HEIGHT_M: f64 = 1e4;
 
 /// Left and right wheel-path heights on a uniform grid: sample i is at s = i·dx_m.
 #[derive(Clone, Debug, PartialEq)]
@@ -18,10 +33,19 @@ impl TwoTrackProfile {
     /// Builds a profile, checking the spacing and that both tracks have the same length ≥ 2.
     ///
     /// # Errors
-    /// `dx_m` not positive and finite, tracks of different or too short length, non-finite
-    /// heights.
+    /// `dx_m` not positive and finite or outside [[`MIN_DX_M`], [`MAX_DX_M`]], tracks of
+    /// different or too short length, non-finite heights or heights beyond
+    /// ±[`MAX_ABS_HEIGHT_M`].
     pub fn new(dx_m: f64, left_m: Vec<f64>, right_m: Vec<f64>) -> RoadResult<Self> {
         positive("dx_m", dx_m, "m")?;
+        if !(MIN_DX_M..=MAX_DX_M).contains(&dx_m) {
+            return Err(RoadError::InvalidParameter {
+                field: "dx_m".into(),
+                value: dx_m,
+                unit: "m",
+                requirement: format!("in [{MIN_DX_M:e}, {MAX_DX_M}] m"),
+            });
+        }
         if left_m.len() != right_m.len() || left_m.len() < 2 {
             return Err(RoadError::Inconsistent(format!(
                 "a road profile needs two tracks of equal length >= 2 samples, got {} and {}",
@@ -29,10 +53,17 @@ impl TwoTrackProfile {
                 right_m.len()
             )));
         }
-        if let Some(i) = left_m.iter().chain(&right_m).position(|v| !v.is_finite()) {
-            return Err(RoadError::Inconsistent(format!(
-                "road profile height {i} is not finite"
-            )));
+        for (side, z) in [("left", &left_m), ("right", &right_m)] {
+            if let Some(i) = z
+                .iter()
+                .position(|v| !(v.is_finite() && v.abs() <= MAX_ABS_HEIGHT_M))
+            {
+                return Err(RoadError::Inconsistent(format!(
+                    "road profile {side} height {i} (s = {} m) must be finite and within ±{MAX_ABS_HEIGHT_M} m, got {} m",
+                    num(i as f64 * dx_m),
+                    num(z[i])
+                )));
+            }
         }
         Ok(TwoTrackProfile {
             dx_m,
@@ -94,9 +125,16 @@ impl TwoTrackProfile {
     ///
     /// # Errors
     /// [`RoadError::Profile`] naming `what`, the line and the problem: missing column, wrong
-    /// number of fields, malformed CSV, non-numeric or non-finite value, fewer than 2 rows,
-    /// decreasing or non-uniform s_m.
+    /// number of fields, malformed CSV, non-numeric or non-finite value, a height beyond
+    /// ±[`MAX_ABS_HEIGHT_M`], fewer than 2 or more than [`MAX_READ_SAMPLES`] rows (refused
+    /// before the rows beyond the limit are stored), s_m not strictly increasing, a spacing
+    /// outside [[`MIN_DX_M`], [`MAX_DX_M`]], non-uniform s_m. Never panics.
     pub fn from_csv(text: &str, what: &str) -> RoadResult<Self> {
+        Self::from_csv_limited(text, what, MAX_READ_SAMPLES)
+    }
+
+    /// [`TwoTrackProfile::from_csv`] with at most `max_rows` data rows.
+    fn from_csv_limited(text: &str, what: &str, max_rows: usize) -> RoadResult<Self> {
         let err = |line: u64, message: String| RoadError::Profile {
             what: what.to_string(),
             line: usize::try_from(line).unwrap_or(usize::MAX),
@@ -147,7 +185,7 @@ impl TwoTrackProfile {
                     hline,
                     format!(
                         "missing column `{name}` (header must contain s_m,left_m,right_m, got `{}`)",
-                        names.join(",")
+                        clip(&names.join(","))
                     ),
                 )
             })
@@ -156,6 +194,12 @@ impl TwoTrackProfile {
         let (mut s, mut left, mut right) = (Vec::new(), Vec::new(), Vec::new());
         let mut row_lines = Vec::new();
         while let Some(ln) = next(&mut record)? {
+            if s.len() == max_rows {
+                return Err(err(
+                    ln,
+                    format!("more than {max_rows} data rows, the most a profile may have"),
+                ));
+            }
             if record.len() != names.len() {
                 return Err(err(
                     ln,
@@ -166,19 +210,31 @@ impl TwoTrackProfile {
                     ),
                 ));
             }
-            let num = |c: usize| -> RoadResult<f64> {
+            let num_at = |c: usize, limit: f64| -> RoadResult<f64> {
                 let f = &record[c];
                 match f.parse::<f64>() {
-                    Ok(v) if v.is_finite() => Ok(v),
+                    Ok(v) if v.is_finite() && v.abs() <= limit => Ok(v),
+                    Ok(v) if v.is_finite() => Err(err(
+                        ln,
+                        format!(
+                            "column `{}` must be within ±{limit} m, got {} m",
+                            clip(&names[c]),
+                            num(v)
+                        ),
+                    )),
                     _ => Err(err(
                         ln,
-                        format!("column `{}` is not a finite number: `{f}`", names[c]),
+                        format!(
+                            "column `{}` is not a finite number: `{}`",
+                            clip(&names[c]),
+                            clip(f)
+                        ),
                     )),
                 }
             };
-            s.push(num(cs)?);
-            left.push(num(cl)?);
-            right.push(num(cr)?);
+            s.push(num_at(cs, f64::MAX)?);
+            left.push(num_at(cl, MAX_ABS_HEIGHT_M)?);
+            right.push(num_at(cr, MAX_ABS_HEIGHT_M)?);
             row_lines.push(ln);
         }
         if s.len() < 2 {
@@ -187,15 +243,26 @@ impl TwoTrackProfile {
                 format!("need at least 2 data rows, got {}", s.len()),
             ));
         }
+        if let Some(i) = (1..s.len()).find(|&i| s[i] <= s[i - 1]) {
+            return Err(err(
+                row_lines[i],
+                format!(
+                    "s_m must increase, got s_m = {} m after {} m",
+                    num(s[i]),
+                    num(s[i - 1])
+                ),
+            ));
+        }
         let n = s.len();
         let dx = (s[n - 1] - s[0]) / (n - 1) as f64;
-        if dx.is_nan() || dx <= 0.0 {
+        if !(MIN_DX_M..=MAX_DX_M).contains(&dx) {
             return Err(err(
                 row_lines[n - 1],
                 format!(
-                    "s_m must increase, got s_m = {} m after {} m at the first row",
-                    s[n - 1],
-                    s[0]
+                    "the s_m spacing must be in [{MIN_DX_M:e}, {MAX_DX_M}] m, got dx_m = {} m (s_m = {} to {} m over {n} rows)",
+                    num(dx),
+                    num(s[0]),
+                    num(s[n - 1])
                 ),
             ));
         }
@@ -206,12 +273,15 @@ impl TwoTrackProfile {
                 return Err(err(
                     row_lines[i],
                     format!(
-                        "non-uniform spacing: s_m = {si} m, expected {expect} m for a uniform dx_m = {dx} m"
+                        "non-uniform spacing: s_m = {} m, expected {} m for a uniform dx_m = {} m",
+                        num(si),
+                        num(expect),
+                        num(dx)
                     ),
                 ));
             }
         }
-        TwoTrackProfile::new(dx, left, right)
+        TwoTrackProfile::new(dx, left, right).map_err(|e| err(hline, e.to_string()))
     }
 }
 
@@ -361,6 +431,31 @@ mod tests {
                 "non-uniform spacing",
             ),
             ("s_m,left_m,right_m\n1,1,2\n0,1,2\n", "must increase"),
+            (
+                "s_m,left_m,right_m\n0,1,2\n1,1,2\n1,1,2\n",
+                "line 4: s_m must increase, got s_m = 1 m after 1 m",
+            ),
+            (
+                "s_m,left_m,right_m\n0,1,2\nNaN,1,2\n",
+                "line 3: column `s_m` is not a finite number: `NaN`",
+            ),
+            (
+                "s_m,left_m,right_m\n0,1,2\n0.1,1e308,2\n",
+                "line 3: column `left_m` must be within ±10000 m, got 1e308 m",
+            ),
+            (
+                "s_m,left_m,right_m\n0,1,2\n1e308,1,2\n",
+                "line 3: the s_m spacing must be in [1e-6, 100] m, got dx_m = 1e308 m",
+            ),
+            ("s_m,left_m,right_m\n0,1,2\n1e-9,1,2\n", "got dx_m = 1e-9 m"),
+            (
+                "s_m,left_m,right_m\n-1e308,1,2\n1e308,1,2\n",
+                "got dx_m = inf m",
+            ),
+            (
+                "s_m,left_m,right_m\n0,1,2\n0.1,\u{1b}[31mred,2\n",
+                "`\\u{1b}[31mred`",
+            ),
         ];
         for (text, needle) in cases {
             let e = TwoTrackProfile::from_csv(text, "p.csv")
@@ -369,5 +464,46 @@ mod tests {
             assert!(e.contains(needle) && e.starts_with("p.csv"), "{e}");
             assert!(!e.contains('\n'));
         }
+    }
+
+    #[test]
+    fn rows_are_bounded_before_they_are_stored() {
+        let text = "s_m,left_m,right_m\n0,0,0\n0.1,0,0\n0.2,0,0\n0.3,0,0\n";
+        let e = TwoTrackProfile::from_csv_limited(text, "big.csv", 3)
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            e,
+            "big.csv, line 5: more than 3 data rows, the most a profile may have"
+        );
+        assert!(TwoTrackProfile::from_csv_limited(text, "big.csv", 4).is_ok());
+    }
+
+    #[test]
+    fn control_characters_in_names_are_escaped() {
+        let e = TwoTrackProfile::from_csv("", "road\nfile\u{7}.csv")
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("road\\nfile\\u{7}.csv, line 1: empty"), "{e}");
+        let long = format!("s_m,left_m,right_m\n0,1,2\n0.1,{},2\n", "x".repeat(500));
+        let e = TwoTrackProfile::from_csv(&long, "p.csv")
+            .unwrap_err()
+            .to_string();
+        assert!(e.len() < 200 && e.ends_with("x…`"), "{e}");
+    }
+
+    #[test]
+    fn profile_limits() {
+        let z = vec![0.0; 3];
+        for dx in [0.0, 1e-7, 101.0, f64::NAN] {
+            assert!(
+                TwoTrackProfile::new(dx, z.clone(), z.clone()).is_err(),
+                "{dx}"
+            );
+        }
+        let e = TwoTrackProfile::new(0.1, vec![0.0, 2e4], vec![0.0; 2])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("left height 1") && e.contains("20000 m"), "{e}");
     }
 }

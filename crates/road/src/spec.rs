@@ -3,7 +3,8 @@
 
 use crate::class::{ISO_N_MAX_CYCLES_PER_M, ISO_N_MIN_CYCLES_PER_M, Iso8608Class, N0_CYCLES_PER_M};
 use crate::coherence::CoherenceModel;
-use crate::error::{RoadError, RoadResult, positive};
+use crate::error::{RoadError, RoadResult, num, positive};
+use crate::profile::{MAX_DX_M, MIN_DX_M};
 use serde::{Deserialize, Deserializer, Serialize};
 use std::fmt;
 use std::str::FromStr;
@@ -12,6 +13,14 @@ use std::str::FromStr;
 /// 3 GB while generating. Turns a typo such as `dx_m: 5e-9` into an error instead of an
 /// out-of-memory abort.
 pub const MAX_SAMPLES: f64 = 5e7;
+
+/// Largest degree of roughness Gd(n0) a spec may give, m³: about 4× class H's geometric mean
+/// (0.262 m³), far beyond any road. Keeps `1e308` from overflowing into NaN heights.
+pub const MAX_GD_N0_M3: f64 = 1.0;
+
+/// Longest tire enveloping (contact) length a spec may give, m (a passenger-car footprint is
+/// 0.1–0.25 m).
+pub const MAX_ENVELOPING_LENGTH_M: f64 = 10.0;
 
 /// How the Fourier amplitudes are drawn.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize)]
@@ -187,13 +196,16 @@ impl RoadSpec {
     ///
     /// # Errors
     /// [`RoadError::Parse`] for malformed JSON, unknown fields, a non-integer seed or an unknown
-    /// class; any error of [`RoadSpec::validate`].
+    /// class; any error of [`RoadSpec::validate`], inside [`RoadError::Invalid`] naming `what`.
     pub fn from_json(text: &str, what: &str) -> RoadResult<Self> {
         let spec: RoadSpec = serde_json::from_str(text).map_err(|e| RoadError::Parse {
             what: what.to_string(),
             message: e.to_string(),
         })?;
-        spec.validate()?;
+        spec.validate().map_err(|e| RoadError::Invalid {
+            what: what.to_string(),
+            error: Box::new(e),
+        })?;
         Ok(spec)
     }
 
@@ -201,9 +213,11 @@ impl RoadSpec {
     ///
     /// # Errors
     /// [`RoadError::InvalidParameter`] naming the field, value and unit for: a non-positive or
-    /// non-finite Gd(n0), waviness outside (0, 5], spacing, length or band edge; n_min ≥ n_max;
-    /// n_max above the Nyquist frequency 1/(2·dx_m); more than [`MAX_SAMPLES`] samples; a
-    /// non-positive enveloping length. [`RoadError::Inconsistent`] if both or neither of
+    /// non-finite Gd(n0) or one above [`MAX_GD_N0_M3`]; waviness outside (0, 5]; a
+    /// non-positive or non-finite spacing, length or band edge; a spacing outside
+    /// [[`crate::MIN_DX_M`], [`crate::MAX_DX_M`]]; n_min ≥ n_max; n_max above the Nyquist
+    /// frequency 1/(2·dx_m); more than [`MAX_SAMPLES`] samples (also in the Fourier record
+    /// that n_min sets); an enveloping length not in (0, [`MAX_ENVELOPING_LENGTH_M`]]. [`RoadError::Inconsistent`] if both or neither of
     /// `class` and `gd_n0_m3` are given.
     pub fn validate(&self) -> RoadResult<()> {
         match (self.class, self.gd_n0_m3) {
@@ -217,7 +231,17 @@ impl RoadSpec {
                     "road spec needs class (A–H) or gd_n0_m3 (m³ at n0 = 0.1 cycles/m)".into(),
                 ));
             }
-            (None, Some(g)) => positive("gd_n0_m3", g, "m^3")?,
+            (None, Some(g)) => {
+                positive("gd_n0_m3", g, "m^3")?;
+                if g > MAX_GD_N0_M3 {
+                    return Err(RoadError::InvalidParameter {
+                        field: "gd_n0_m3".into(),
+                        value: g,
+                        unit: "m^3",
+                        requirement: format!("<= {MAX_GD_N0_M3} m^3 (class H is 0.262 m^3)"),
+                    });
+                }
+            }
             (Some(_), None) => {}
         }
         if !(self.waviness.is_finite() && self.waviness > 0.0 && self.waviness <= 5.0) {
@@ -229,6 +253,14 @@ impl RoadSpec {
             });
         }
         positive("dx_m", self.dx_m, "m")?;
+        if !(MIN_DX_M..=MAX_DX_M).contains(&self.dx_m) {
+            return Err(RoadError::InvalidParameter {
+                field: "dx_m".into(),
+                value: self.dx_m,
+                unit: "m",
+                requirement: format!("in [{MIN_DX_M:e}, {MAX_DX_M}] m"),
+            });
+        }
         positive("length_m", self.length_m, "m")?;
         positive("n_min_cycles_per_m", self.n_min_cycles_per_m, "cycles/m")?;
         positive("n_max_cycles_per_m", self.n_max_cycles_per_m, "cycles/m")?;
@@ -239,7 +271,7 @@ impl RoadSpec {
                 unit: "cycles/m",
                 requirement: format!(
                     "< n_max_cycles_per_m = {} cycles/m",
-                    self.n_max_cycles_per_m
+                    num(self.n_max_cycles_per_m)
                 ),
             });
         }
@@ -250,8 +282,9 @@ impl RoadSpec {
                 value: self.n_max_cycles_per_m,
                 unit: "cycles/m",
                 requirement: format!(
-                    "<= the Nyquist frequency 1/(2·dx_m) = {nyquist} cycles/m for dx_m = {} m",
-                    self.dx_m
+                    "<= the Nyquist frequency 1/(2·dx_m) = {} cycles/m for dx_m = {} m",
+                    num(nyquist),
+                    num(self.dx_m)
                 ),
             });
         }
@@ -262,7 +295,7 @@ impl RoadSpec {
                 unit: "m",
                 requirement: format!(
                     "<= {MAX_SAMPLES} samples × dx_m = {} m",
-                    MAX_SAMPLES * self.dx_m
+                    num(MAX_SAMPLES * self.dx_m)
                 ),
             });
         }
@@ -274,12 +307,21 @@ impl RoadSpec {
                 value: self.n_min_cycles_per_m,
                 unit: "cycles/m",
                 requirement: format!(
-                    ">= 32/({MAX_SAMPLES} samples × dx_m) = {n_min_floor} cycles/m (the record must hold 32 of its cycles)"
+                    ">= 32/({MAX_SAMPLES} samples × dx_m) = {} cycles/m (the record must hold 32 of its cycles)",
+                    num(n_min_floor)
                 ),
             });
         }
         if let Some(b) = self.enveloping_length_m {
             positive("enveloping_length_m", b, "m")?;
+            if b > MAX_ENVELOPING_LENGTH_M {
+                return Err(RoadError::InvalidParameter {
+                    field: "enveloping_length_m".into(),
+                    value: b,
+                    unit: "m",
+                    requirement: format!("<= {MAX_ENVELOPING_LENGTH_M} m"),
+                });
+            }
         }
         Ok(())
     }
@@ -385,13 +427,60 @@ mod tests {
                 r#"{"class": "C", "n_min_cycles_per_m": 1e-9}"#,
                 "n_min_cycles_per_m must be >= ",
             ),
+            (
+                r#"{"gd_n0_m3": 1e308}"#,
+                "gd_n0_m3 must be <= 1 m^3 (class H is 0.262 m^3), got 1e308 m^3",
+            ),
+            (
+                r#"{"gd_n0_m3": 5e-324}"#,
+                "", // accepted by validate (tiny but positive): see below
+            ),
+            (
+                r#"{"class": "C", "waviness": 1e308}"#,
+                "waviness must be in (0, 5], got 1e308 (dimensionless)",
+            ),
+            (
+                r#"{"class": "C", "dx_m": 1e-300}"#,
+                "dx_m must be in [1e-6, 100] m, got 1e-300 m",
+            ),
+            (
+                r#"{"class": "C", "dx_m": 1e300}"#,
+                "dx_m must be in [1e-6, 100] m, got 1e300 m",
+            ),
+            (
+                r#"{"class": "C", "length_m": 1e308}"#,
+                "length_m must be <= 50000000 samples × dx_m = 2500000 m, got 1e308 m",
+            ),
+            (
+                r#"{"class": "C", "n_max_cycles_per_m": 1e308}"#,
+                "n_max_cycles_per_m must be <= the Nyquist frequency 1/(2·dx_m) = 10 cycles/m for dx_m = 0.05 m, got 1e308 cycles/m",
+            ),
+            (
+                r#"{"class": "C", "n_min_cycles_per_m": 5e-324}"#,
+                "n_min_cycles_per_m must be >= 32/(50000000 samples × dx_m) = 0.0000128 cycles/m",
+            ),
+            (
+                r#"{"class": "C", "enveloping_length_m": 1e308}"#,
+                "enveloping_length_m must be <= 10 m, got 1e308 m",
+            ),
+            (
+                r#"{"class": "C", "dx_m": 1e999}"#,
+                "road.json: number out of range",
+            ),
         ];
         for (json, needle) in cases {
+            if needle.is_empty() {
+                assert!(RoadSpec::from_json(json, "road.json").is_ok(), "{json}");
+                continue;
+            }
             let e = RoadSpec::from_json(json, "road.json")
                 .unwrap_err()
                 .to_string();
-            assert!(e.contains(needle), "{json}: {e}");
-            assert!(!e.contains('\n'), "{e}");
+            assert!(
+                e.contains(needle) && e.starts_with("road.json: "),
+                "{json}: {e}"
+            );
+            assert!(!e.contains('\n') && e.len() < 250, "{e}");
         }
     }
 
