@@ -2,7 +2,8 @@
 //! attachments of an MCAP file and the result of its checks (a small `mcap doctor`: magic, CRCs,
 //! indexes, statistics, schemas, log times, JSON timestamps, finite values, the `/tf` frame
 //! tree). The checking is [`ridesim_record::check_file`]; this module only renders its
-//! [`FileCheck`]. Exit code 0 if every check passes, 2 otherwise.
+//! [`FileCheck`]. Exit code 0 if every check passes, 2 otherwise. `-` reads the file from
+//! standard input (a pipe: held in memory, at most [`FileCheck::MAX_STREAM_BYTES`]).
 
 use anyhow::{Result, anyhow, bail};
 use clap::Args;
@@ -13,7 +14,8 @@ use std::path::{Path, PathBuf};
 /// Arguments of `ridesim inspect`.
 #[derive(Args, Debug)]
 pub struct InspectArgs {
-    /// The MCAP file (e.g. written by `ridesim drive --mcap`).
+    /// The MCAP file (e.g. written by `ridesim drive --mcap`), or `-` for standard input (a pipe
+    /// is read into memory, at most 1 GiB).
     pub file: PathBuf,
     /// Also list every key of the metadata records.
     #[arg(long)]
@@ -121,7 +123,12 @@ fn render(path: &Path, c: &FileCheck, all_metadata: bool) -> String {
 pub fn run(args: InspectArgs) -> Result<()> {
     let path = &args.file;
     // One line: the error's message already includes its cause (`{:#}` would repeat it).
-    let check = check_file(path).map_err(|e| anyhow!("{e}"))?;
+    let check = if path.as_os_str() == "-" {
+        FileCheck::check_stream(std::io::stdin().lock())
+            .map_err(|e| anyhow!("cannot read MCAP data from standard input: {e}"))?
+    } else {
+        check_file(path).map_err(|e| anyhow!("{e}"))?
+    };
     print!("{}", render(path, &check, args.metadata));
     if !check.is_ok() {
         bail!(
