@@ -23,5 +23,7 @@ mod cli_any_road;
 mod cli_envelope;
 // The model ladder: footprint, realistic damping, CRN across rungs, robustness report.
 mod ladder;
+// Hostile road files and flags end to end: exit 2, one line, nothing written (issue 12).
+mod hostile_road;
 // `ridesim inspect` on hostile input: truncated, junk, huge lengths, sparse files, pipes.
 mod hostile_mcap;
