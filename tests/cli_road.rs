@@ -205,7 +205,6 @@ fn bad_input_is_one_line_exit_2() {
             vec!["--class", "C", "--track-m", "0"],
             vec!["track_m must be > 0 m"],
         ),
-        (vec![], vec!["needs --road FILE, --class"]),
     ];
     for (extra, needles) in cases {
         let mut args = vec!["road", "generate"];

@@ -289,8 +289,12 @@ impl Study {
         if classes.is_empty() {
             return Ok(None);
         }
+        let defaults = crate::envelope::EnvelopeOptions::default();
+        // Confirmation drives as long as the study's, but long enough to evaluate at the
+        // highest speed searched (settling time + 2 s).
+        let shortest_m = defaults.max_speed_kmh / 3.6 * (self.settings.settle_s + 2.0);
         let options = crate::envelope::EnvelopeOptions {
-            confirm_length_m: self.length_m,
+            confirm_length_m: self.length_m.max(shortest_m),
             confirm_seeds: self.seeds.clone(),
             model: self
                 .models
@@ -299,7 +303,7 @@ impl Study {
                 .cloned(),
             stop_at_first: true,
             grid_step_kmh: 20.0,
-            ..Default::default()
+            ..defaults
         };
         crate::envelope::envelope(&self.cases, &classes, &self.settings, &options, cancel).map(Some)
     }
