@@ -658,12 +658,48 @@ pub fn temp_path_for(path: &Path) -> PathBuf {
     }
 }
 
+/// The error for a target that is not a regular file (naming what it is).
+fn not_regular(path: &Path, t: fs::FileType) -> RecordError {
+    #[cfg(unix)]
+    let what = {
+        use std::os::unix::fs::FileTypeExt;
+        if t.is_symlink() {
+            "a symbolic link"
+        } else if t.is_fifo() {
+            "a FIFO (named pipe)"
+        } else if t.is_char_device() {
+            "a character device"
+        } else if t.is_block_device() {
+            "a block device"
+        } else if t.is_socket() {
+            "a socket"
+        } else {
+            "not a regular file"
+        }
+    };
+    #[cfg(not(unix))]
+    let what = if t.is_symlink() {
+        "a symbolic link"
+    } else {
+        "not a regular file"
+    };
+    RecordError::Io {
+        what: "refusing to write MCAP file",
+        path: path.to_owned(),
+        source: io::Error::other(format!(
+            "it is {what}, not a regular file (refusing to write through or replace it)"
+        )),
+    }
+}
+
 impl FileRecorder {
     /// Checks the target and starts writing the temporary file.
     ///
     /// # Errors
     /// [`RecordError::Exists`] if `path` exists and `overwrite` is false; [`RecordError::Io`] if
-    /// `path` is a folder or its folder is missing or not writable; setup errors.
+    /// `path` is a folder, a symbolic link, a FIFO, a device or a socket (only regular files are
+    /// ever replaced), or its folder is missing or not writable; setup errors. The temporary file
+    /// is created exclusively (never through a link).
     pub fn create(
         path: &Path,
         overwrite: bool,
@@ -671,24 +707,42 @@ impl FileRecorder {
         geometry: VehicleGeometry,
         road: RoadSurface,
     ) -> RecordResult<Self> {
-        if path.is_dir() {
-            return Err(RecordError::Io {
-                what: "cannot write MCAP file",
-                path: path.to_owned(),
-                source: io::Error::new(io::ErrorKind::IsADirectory, "it is a directory"),
-            });
-        }
-        if !overwrite && path.exists() {
-            return Err(RecordError::Exists {
-                path: path.to_owned(),
-            });
+        match fs::symlink_metadata(path) {
+            Ok(m) if m.is_dir() => {
+                return Err(RecordError::Io {
+                    what: "cannot write MCAP file",
+                    path: path.to_owned(),
+                    source: io::Error::new(io::ErrorKind::IsADirectory, "it is a directory"),
+                });
+            }
+            // Never write through or replace a link, a FIFO, a device or a socket.
+            Ok(m) if !m.is_file() => return Err(not_regular(path, m.file_type())),
+            Ok(_) if !overwrite => {
+                return Err(RecordError::Exists {
+                    path: path.to_owned(),
+                });
+            }
+            _ => {}
         }
         let temp = temp_path_for(path);
-        let file = File::create(&temp).map_err(|source| RecordError::Io {
-            what: "cannot create MCAP file",
-            path: path.to_owned(),
-            source,
-        })?;
+        // The temporary name holds our process id: an entry there is stale (a dead process
+        // whose id was reused). Remove it without following links, then create exclusively.
+        if let Ok(m) = fs::symlink_metadata(&temp) {
+            let _ = if m.is_dir() {
+                fs::remove_dir_all(&temp)
+            } else {
+                fs::remove_file(&temp)
+            };
+        }
+        let file = fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&temp)
+            .map_err(|source| RecordError::Io {
+                what: "cannot create MCAP file",
+                path: path.to_owned(),
+                source,
+            })?;
         let mut me = FileRecorder {
             recorder: None,
             temp,
@@ -737,13 +791,34 @@ impl FileRecorder {
         file.sync_all()
             .map_err(io_err("cannot write MCAP file", &self.target))?;
         drop(file);
-        if !self.overwrite && self.target.exists() {
-            return Err(RecordError::Exists {
-                path: self.target.clone(),
-            });
+        match fs::symlink_metadata(&self.target) {
+            Ok(m) if !m.is_file() => return Err(not_regular(&self.target, m.file_type())),
+            Ok(_) if !self.overwrite => {
+                return Err(RecordError::Exists {
+                    path: self.target.clone(),
+                });
+            }
+            _ => {}
         }
-        fs::rename(&self.temp, &self.target)
-            .map_err(io_err("cannot move MCAP file into place at", &self.target))?;
+        if self.overwrite {
+            fs::rename(&self.temp, &self.target)
+                .map_err(io_err("cannot move MCAP file into place at", &self.target))?;
+        } else {
+            // No replace: a hard link fails if a file appeared at the target meanwhile.
+            match fs::hard_link(&self.temp, &self.target) {
+                Ok(()) => {
+                    let _ = fs::remove_file(&self.temp);
+                }
+                Err(e) if e.kind() == io::ErrorKind::AlreadyExists => {
+                    return Err(RecordError::Exists {
+                        path: self.target.clone(),
+                    });
+                }
+                // A file system without hard links.
+                Err(_) => fs::rename(&self.temp, &self.target)
+                    .map_err(io_err("cannot move MCAP file into place at", &self.target))?,
+            }
+        }
         self.temp = PathBuf::new();
         Ok(stats)
     }

@@ -52,7 +52,7 @@ pub mod stats;
 pub mod study;
 pub mod timeseries;
 
-pub use cancel::{CancelToken, TemporaryGuard};
+pub use cancel::{CancelToken, TemporaryGuard, create_temporary, remove_all_temporaries};
 pub use case::{Case, load_tire, load_vehicle, parse_tire_set, select_cases};
 pub use drive::{
     Drive, DriveLength, DriveOutcome, DriveRoad, DriveSettings, NoObserver, Observers,

@@ -1,15 +1,73 @@
-//! Output files and folders written so that a failed or interrupted run never leaves a
-//! half-written result at the target path: files are written under a temporary name in the same
-//! folder and renamed into place ([`AtomicFile`], [`write_atomic`]); report folders are built in
-//! a temporary folder beside the target and swapped in at the end ([`StagedDir`]), replacing
-//! only an empty folder or an earlier ridesim report.
+//! Output files and folders, written so that a failed or interrupted run never leaves a
+//! half-written result at the target path and never replaces what it must not.
+//!
+//! One mechanism for every output:
+//! - the target is checked first ([`check_output_target`]): only a missing path or a regular
+//!   file can be written, never a folder, a symbolic link, a FIFO, a device or a socket, and an
+//!   existing file only when replacing was asked for; [`ensure_not_input`] refuses an output that
+//!   is one of the command's inputs;
+//! - files are written under a temporary name in the same folder, created exclusively and
+//!   registered with the process-wide registry of temporaries ([`crate::create_temporary`]), and
+//!   moved into place at the end ([`AtomicFile`], [`write_atomic`], [`write_file`]); without
+//!   replacing, the move refuses a file that appeared meanwhile (no-replace link);
+//! - report folders are built in a temporary folder beside the target and swapped in at the end
+//!   ([`StagedDir`]), under a lock file beside the target (one writer at a time). A folder is
+//!   replaced only if it is empty or every entry in it is one ridesim wrote, as listed by the
+//!   marker file [`REPORT_MARKER`] that ridesim writes into each report folder.
+//!
+//! Plus the helpers for messages about user-supplied values: [`fmt_value`] (numbers that stay
+//! readable, 1e308 rather than 309 digits) and [`escape_control`] (no control character from a
+//! file name reaches the terminal).
 
 use crate::CancelToken;
-use crate::cancel::TemporaryGuard;
+use crate::cancel::{TemporaryGuard, create_temporary};
 use crate::error::{SimError, SimResult};
-use std::fs::{self, File};
-use std::io::{BufWriter, Write};
+use std::fs::{self, File, OpenOptions};
+use std::io::{self, BufWriter, Write};
 use std::path::{Path, PathBuf};
+
+/// The marker file of a report folder: JSON `{"written_by": ..., "files": [...]}` listing every
+/// file ridesim wrote into the folder (relative paths with `/`).
+pub const REPORT_MARKER: &str = ".ridesim-report";
+
+/// `x` for a message: `{}` for ordinary magnitudes, `{:e}` for |x| ≥ 1e7 or 0 < |x| < 1e-4
+/// (so 1e308 prints as `1e308`, not as 309 digits).
+///
+/// ```
+/// use ridesim_sim::output::fmt_value;
+/// assert_eq!(fmt_value(80.0), "80");
+/// assert_eq!(fmt_value(1e308), "1e308");
+/// assert_eq!(fmt_value(-2.5e-9), "-2.5e-9");
+/// assert_eq!(fmt_value(f64::NAN), "NaN");
+/// ```
+pub fn fmt_value(x: f64) -> String {
+    let a = x.abs();
+    if x.is_finite() && (a >= 1e7 || (a > 0.0 && a < 1e-4)) {
+        format!("{x:e}")
+    } else {
+        format!("{x}")
+    }
+}
+
+/// `s` with every control character (`char::is_control`: newlines, escapes, BEL, ...) escaped
+/// as `char::escape_debug` does, so that a user-supplied name cannot drive the terminal.
+///
+/// ```
+/// use ridesim_sim::output::escape_control;
+/// assert_eq!(escape_control("a\u{1b}[2Jb\n"), "a\\u{1b}[2Jb\\n");
+/// assert_eq!(escape_control("Größe 225/45"), "Größe 225/45");
+/// ```
+pub fn escape_control(s: &str) -> String {
+    let mut out = String::with_capacity(s.len());
+    for c in s.chars() {
+        if c.is_control() {
+            out.extend(c.escape_debug());
+        } else {
+            out.push(c);
+        }
+    }
+    out
+}
 
 /// A temporary path next to `path` (same folder, so the final rename is atomic).
 pub fn temp_path_for(path: &Path) -> PathBuf {
@@ -24,11 +82,72 @@ pub fn temp_path_for(path: &Path) -> PathBuf {
     }
 }
 
-/// Fails early if `path`'s folder does not exist (before a long run).
+/// What a file-system entry is, in words (`a regular file`, `a FIFO`, `a character device`, ...).
+pub fn describe_file_type(t: fs::FileType) -> &'static str {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt;
+        if t.is_fifo() {
+            return "a FIFO (named pipe)";
+        }
+        if t.is_char_device() {
+            return "a character device";
+        }
+        if t.is_block_device() {
+            return "a block device";
+        }
+        if t.is_socket() {
+            return "a socket";
+        }
+    }
+    if t.is_symlink() {
+        "a symbolic link"
+    } else if t.is_dir() {
+        "a folder"
+    } else if t.is_file() {
+        "a regular file"
+    } else {
+        "not a regular file"
+    }
+}
+
+/// Checks that `path` may be written as an output file: a missing path, or a regular file when
+/// `overwrite` is set. Anything else is refused, naming the path and what it is: a folder, a
+/// symbolic link, a FIFO, a device or a socket (writing through or replacing those is never
+/// what the user meant: `/dev/null` replaced by a file breaks the system), or an existing file
+/// without `overwrite`.
 ///
 /// # Errors
-/// The folder is missing.
+/// As above.
+pub fn check_output_target(path: &Path, overwrite: bool) -> SimResult<()> {
+    match fs::symlink_metadata(path) {
+        Err(_) => Ok(()),
+        Ok(m) if m.file_type().is_file() => {
+            if overwrite {
+                Ok(())
+            } else {
+                Err(SimError::Inconsistent(format!(
+                    "output file {} already exists (use --force to replace it)",
+                    path.display()
+                )))
+            }
+        }
+        Ok(m) => Err(SimError::Inconsistent(format!(
+            "cannot write output file {}: it is {}, not a regular file (refusing to write through or replace it)",
+            path.display(),
+            describe_file_type(m.file_type())
+        ))),
+    }
+}
+
+/// Fails early (before a long run) if `path` cannot be an output file: its folder does not
+/// exist, or it exists and is not a regular file ([`check_output_target`] with replacing
+/// allowed).
+///
+/// # Errors
+/// The folder is missing; the path is a folder, a link, a FIFO, a device or a socket.
 pub fn check_output_folder(path: &Path) -> SimResult<()> {
+    check_output_target(path, true)?;
     match path.parent() {
         Some(p) if !p.as_os_str().is_empty() && !p.is_dir() => {
             Err(SimError::Inconsistent(format!(
@@ -41,54 +160,197 @@ pub fn check_output_folder(path: &Path) -> SimResult<()> {
     }
 }
 
-/// Writes `bytes` to `path` atomically.
+/// `path` made absolute without requiring it to exist: its folder canonicalised, its name kept.
+fn normalised(path: &Path) -> Option<PathBuf> {
+    if let Ok(p) = fs::canonicalize(path) {
+        return Some(p);
+    }
+    let name = path.file_name()?;
+    let parent = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    Some(fs::canonicalize(parent).ok()?.join(name))
+}
+
+/// Whether `a` and `b` name the same file: the same (device, inode) if both exist, else the
+/// same canonicalised path.
+pub fn same_file(a: &Path, b: &Path) -> bool {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        if let (Ok(x), Ok(y)) = (fs::metadata(a), fs::metadata(b)) {
+            return x.dev() == y.dev() && x.ino() == y.ino();
+        }
+    }
+    match (normalised(a), normalised(b)) {
+        (Some(x), Some(y)) => x == y,
+        _ => false,
+    }
+}
+
+/// Refuses an output path that is one of the inputs (the same file under any name: compared by
+/// device and inode, or canonicalised path), before anything is read or written: `road analyze
+/// p.csv --psd-out p.csv`, `drive --vehicle v.json --summary-json v.json`. Give it every input
+/// file of the command (vehicle, tire, road, model files); names that are not files (built-in
+/// presets) never match an existing output.
+///
+/// ```
+/// use ridesim_sim::output::ensure_not_input;
+/// use std::path::Path;
+/// let here = Path::new("Cargo.toml");
+/// assert!(ensure_not_input(Path::new("out.json"), &[here]).is_ok());
+/// assert!(ensure_not_input(Path::new("./Cargo.toml"), &[here]).is_err());
+/// ```
 ///
 /// # Errors
-/// If the folder does not exist or is not writable, naming the path.
+/// The output is one of the inputs, naming both.
+pub fn ensure_not_input<P: AsRef<Path>>(output: &Path, inputs: &[P]) -> SimResult<()> {
+    for input in inputs {
+        let input = input.as_ref();
+        if same_file(output, input) {
+            return Err(SimError::Inconsistent(format!(
+                "output {} is the input {}: refusing to overwrite an input",
+                output.display(),
+                input.display()
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// Refuses two outputs of one command that name the same file (`--mcap a --timeseries a`).
+///
+/// # Errors
+/// Two outputs are the same file, naming it.
+pub fn ensure_distinct_outputs<P: AsRef<Path>>(outputs: &[P]) -> SimResult<()> {
+    for (i, a) in outputs.iter().enumerate() {
+        for b in &outputs[i + 1..] {
+            if same_file(a.as_ref(), b.as_ref()) {
+                return Err(SimError::Inconsistent(format!(
+                    "output {} is named twice: give each output its own file",
+                    b.as_ref().display()
+                )));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Removes a stale entry at a temporary path of ours (same name and process id: left by a dead
+/// process whose id was reused, or an earlier output of this one), without following links.
+fn remove_stale(temp: &Path) {
+    if let Ok(m) = fs::symlink_metadata(temp) {
+        if m.is_dir() {
+            let _ = fs::remove_dir_all(temp);
+        } else {
+            let _ = fs::remove_file(temp);
+        }
+    }
+}
+
+/// Creates the temporary file for `target` exclusively (never through a link or over another
+/// file) and registers it.
+///
+/// # Errors
+/// The file cannot be created; [`SimError::Cancelled`] once the program is aborting.
+pub fn create_temp_file(
+    target: &Path,
+    cancel: Option<&CancelToken>,
+) -> SimResult<(File, PathBuf, TemporaryGuard)> {
+    let temp = temp_path_for(target);
+    let (file, guard) = create_temporary(cancel, &temp, || {
+        remove_stale(&temp);
+        OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&temp)
+            .map_err(|e| SimError::io(format!("cannot write output file {}", target.display()), e))
+    })?;
+    Ok((file, temp, guard))
+}
+
+/// Moves the finished temporary file `temp` to `target`: replacing only a regular file, and
+/// only when `overwrite` is set (else a no-replace hard link, so a file that appeared meanwhile
+/// is never replaced).
+///
+/// # Errors
+/// The target became something else than a regular file, or (without `overwrite`) exists, or
+/// the move fails.
+pub fn install_file(temp: &Path, target: &Path, overwrite: bool) -> SimResult<()> {
+    check_output_target(target, overwrite)?;
+    let err = |e| SimError::io(format!("cannot write output file {}", target.display()), e);
+    if overwrite {
+        return fs::rename(temp, target).map_err(err);
+    }
+    match fs::hard_link(temp, target) {
+        Ok(()) => {
+            let _ = fs::remove_file(temp);
+            Ok(())
+        }
+        Err(e) if e.kind() == io::ErrorKind::AlreadyExists => check_output_target(target, false),
+        // A file system without hard links: check, then rename (a small window remains).
+        Err(_) => {
+            check_output_target(target, false)?;
+            fs::rename(temp, target).map_err(err)
+        }
+    }
+}
+
+/// Writes `bytes` to `path` atomically, replacing an existing regular file (see
+/// [`write_file`]).
+///
+/// # Errors
+/// If the folder does not exist or is not writable, or the path is not a regular file, naming
+/// the path.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> SimResult<()> {
-    let mut f = AtomicFile::create(path, true, None)?;
+    write_file(path, bytes, true, None)
+}
+
+/// Writes `bytes` to `path` atomically through a registered temporary file: an existing regular
+/// file is replaced only with `overwrite`; anything but a regular file is refused.
+///
+/// # Errors
+/// As [`AtomicFile::create`] and [`AtomicFile::commit`].
+pub fn write_file(
+    path: &Path,
+    bytes: &[u8],
+    overwrite: bool,
+    cancel: Option<&CancelToken>,
+) -> SimResult<()> {
+    let mut f = AtomicFile::create(path, overwrite, cancel)?;
     f.write_all(bytes)
         .map_err(|e| SimError::io(format!("cannot write output file {}", path.display()), e))?;
     f.commit()
 }
 
-/// A file being written under a temporary name; [`AtomicFile::commit`] renames it into place,
+/// A file being written under a temporary name; [`AtomicFile::commit`] moves it into place,
 /// dropping it without a commit removes it.
 pub struct AtomicFile {
     writer: Option<BufWriter<File>>,
     temp: PathBuf,
     target: PathBuf,
-    _guard: Option<TemporaryGuard>,
+    overwrite: bool,
+    _guard: TemporaryGuard,
 }
 
 impl AtomicFile {
-    /// Starts writing `path` (refused if it exists and `overwrite` is false, or is a folder).
-    /// The temporary file is registered with `cancel` so an abort can remove it.
+    /// Starts writing `path`: refused if it exists and `overwrite` is false, or is anything but
+    /// a regular file ([`check_output_target`]). The temporary file is created exclusively and
+    /// registered (owned by `cancel`, if given) so that an abort removes it.
     ///
     /// # Errors
-    /// An existing file without `overwrite`, a folder at the path, a missing or unwritable folder.
+    /// As above, and a missing or unwritable folder.
     pub fn create(path: &Path, overwrite: bool, cancel: Option<&CancelToken>) -> SimResult<Self> {
-        if path.is_dir() {
-            return Err(SimError::Inconsistent(format!(
-                "cannot write output file {}: it is a folder",
-                path.display()
-            )));
-        }
-        if !overwrite && path.exists() {
-            return Err(SimError::Inconsistent(format!(
-                "output file {} already exists (use --force to replace it)",
-                path.display()
-            )));
-        }
+        check_output_target(path, overwrite)?;
         check_output_folder(path)?;
-        let temp = temp_path_for(path);
-        let file = File::create(&temp)
-            .map_err(|e| SimError::io(format!("cannot write output file {}", path.display()), e))?;
+        let (file, temp, guard) = create_temp_file(path, cancel)?;
         Ok(AtomicFile {
             writer: Some(BufWriter::with_capacity(256 * 1024, file)),
-            _guard: cancel.map(|c| c.track_temporary(&temp)),
+            _guard: guard,
             temp,
             target: path.to_path_buf(),
+            overwrite,
         })
     }
 
@@ -97,19 +359,25 @@ impl AtomicFile {
         &self.target
     }
 
-    /// Flushes, syncs and renames the file into place.
+    /// Flushes, syncs and moves the file into place ([`install_file`]).
     ///
     /// # Errors
-    /// Any write error (disk full, ...); the temporary file is then removed.
+    /// Any write error (disk full, ...) or a target that may not be replaced; the temporary
+    /// file is then removed.
     pub fn commit(mut self) -> SimResult<()> {
         let target = self.target.clone();
         let err = |e| SimError::io(format!("cannot write output file {}", target.display()), e);
         let w = self.writer.take().expect("committed once");
-        let file = w.into_inner().map_err(|e| err(e.into_error()))?;
-        file.sync_all().map_err(err)?;
-        drop(file);
-        fs::rename(&self.temp, &self.target).map_err(err)?;
-        Ok(())
+        let result = (|| {
+            let file = w.into_inner().map_err(|e| err(e.into_error()))?;
+            file.sync_all().map_err(err)?;
+            drop(file);
+            install_file(&self.temp, &self.target, self.overwrite)
+        })();
+        if result.is_err() {
+            let _ = fs::remove_file(&self.temp);
+        }
+        result
     }
 }
 
@@ -132,53 +400,197 @@ impl Drop for AtomicFile {
     }
 }
 
-/// A report folder being built in a temporary folder beside its target.
+/// A report folder being built in a temporary folder beside its target, under a lock file
+/// beside the target (`.NAME.lock`, holding the writer's process id) so that two runs never
+/// write the same folder at once.
 #[derive(Debug)]
 pub struct StagedDir {
     temp: PathBuf,
     target: PathBuf,
     parent: PathBuf,
+    lock: PathBuf,
+    replace: bool,
     installed: bool,
-    _guard: Option<TemporaryGuard>,
+    cancel: Option<CancelToken>,
+    _guard: TemporaryGuard,
+    _lock_guard: TemporaryGuard,
 }
 
-/// Whether `dir` holds a ridesim report (its `report.md` and `summary.json`).
+/// The files listed by the marker of `dir`, if it has a readable one.
+fn read_marker(dir: &Path) -> Option<Vec<String>> {
+    let text = fs::read_to_string(dir.join(REPORT_MARKER)).ok()?;
+    let v: serde_json::Value = serde_json::from_str(&text).ok()?;
+    v.get("files")?
+        .as_array()?
+        .iter()
+        .map(|f| f.as_str().map(str::to_string))
+        .collect()
+}
+
+/// Whether `dir` holds a ridesim report (a readable [`REPORT_MARKER`]).
 pub fn holds_report(dir: &Path) -> bool {
-    dir.join("report.md").is_file() && dir.join("summary.json").is_file()
+    read_marker(dir).is_some()
+}
+
+/// The entries of `dir`, sorted by name.
+fn sorted_entries(dir: &Path) -> SimResult<Vec<fs::DirEntry>> {
+    let mut v: Vec<fs::DirEntry> = fs::read_dir(dir)
+        .and_then(|d| d.collect::<io::Result<Vec<_>>>())
+        .map_err(|e| SimError::io(format!("cannot read output folder {}", dir.display()), e))?;
+    v.sort_by_key(|e| e.file_name());
+    Ok(v)
+}
+
+/// The first entry under `dir` (as `prefix/name`) that is not one of `files` (or a folder of
+/// them), if any.
+fn unexpected_entry(dir: &Path, prefix: &str, files: &[String]) -> SimResult<Option<String>> {
+    for e in sorted_entries(dir)? {
+        let name = e.file_name().to_string_lossy().into_owned();
+        if prefix.is_empty() && name == REPORT_MARKER {
+            continue;
+        }
+        let rel = format!("{prefix}{name}");
+        let t = e
+            .file_type()
+            .map_err(|err| SimError::io(format!("cannot read {}", e.path().display()), err))?;
+        if t.is_dir() {
+            let inner = format!("{rel}/");
+            if !files.iter().any(|f| f.starts_with(&inner)) {
+                return Ok(Some(inner));
+            }
+            if let Some(bad) = unexpected_entry(&e.path(), &inner, files)? {
+                return Ok(Some(bad));
+            }
+        } else if !t.is_file() {
+            return Ok(Some(format!("{rel} ({})", describe_file_type(t))));
+        } else if !files.contains(&rel) {
+            return Ok(Some(rel));
+        }
+    }
+    Ok(None)
+}
+
+/// Every regular file under `dir`, as relative paths with `/`, sorted.
+fn list_files(dir: &Path, prefix: &str, out: &mut Vec<String>) -> SimResult<()> {
+    for e in sorted_entries(dir)? {
+        let name = format!("{prefix}{}", e.file_name().to_string_lossy());
+        let t = e
+            .file_type()
+            .map_err(|err| SimError::io(format!("cannot read {}", e.path().display()), err))?;
+        if t.is_dir() {
+            list_files(&e.path(), &format!("{name}/"), out)?;
+        } else if name != REPORT_MARKER {
+            out.push(name);
+        }
+    }
+    Ok(())
+}
+
+/// Checks that the folder `target` may be replaced by a report: it does not exist, is empty,
+/// or (with `replace`) holds only files that ridesim wrote, as its [`REPORT_MARKER`] lists.
+///
+/// # Errors
+/// A path that is not a folder (naming what it is); a folder without the marker, or with an
+/// entry the marker does not list (naming the entry); a report without `replace`.
+pub fn check_replaceable(target: &Path, replace: bool) -> SimResult<()> {
+    let Ok(meta) = fs::symlink_metadata(target) else {
+        return Ok(());
+    };
+    if !meta.is_dir() {
+        return Err(SimError::Inconsistent(format!(
+            "output folder {} exists and is {}: refusing to replace it",
+            target.display(),
+            describe_file_type(meta.file_type())
+        )));
+    }
+    let entries = sorted_entries(target)?;
+    let Some(first) = entries.first() else {
+        return Ok(());
+    };
+    let Some(files) = read_marker(target) else {
+        return Err(SimError::Inconsistent(format!(
+            "output folder {} is not a ridesim report folder (no {REPORT_MARKER} marker) and holds `{}`: refusing to replace it",
+            target.display(),
+            first.file_name().to_string_lossy()
+        )));
+    };
+    if let Some(bad) = unexpected_entry(target, "", &files)? {
+        return Err(SimError::Inconsistent(format!(
+            "output folder {} holds `{bad}`, which ridesim did not write (its {REPORT_MARKER} does not list it): refusing to replace it",
+            target.display()
+        )));
+    }
+    if !replace {
+        return Err(SimError::Inconsistent(format!(
+            "output folder {} already holds a report (use --force to replace it)",
+            target.display()
+        )));
+    }
+    Ok(())
+}
+
+/// Whether process `pid` is alive (Linux `/proc`; elsewhere assumed alive).
+fn process_alive(pid: u32) -> bool {
+    if pid == std::process::id() || !Path::new("/proc/self").exists() {
+        return true;
+    }
+    Path::new("/proc").join(pid.to_string()).exists()
+}
+
+/// Takes the lock file `lock` of `target` (created exclusively, holding our process id); a
+/// lock left by a process that no longer runs is replaced once.
+fn acquire_lock(
+    lock: &Path,
+    target: &Path,
+    cancel: Option<&CancelToken>,
+) -> SimResult<TemporaryGuard> {
+    for attempt in 0..2 {
+        let created = create_temporary(cancel, lock, || {
+            let mut f = OpenOptions::new()
+                .write(true)
+                .create_new(true)
+                .open(lock)
+                .map_err(|e| {
+                    SimError::io(format!("cannot create lock file {}", lock.display()), e)
+                })?;
+            f.write_all(format!("{}\n", std::process::id()).as_bytes())
+                .map_err(|e| SimError::io(format!("cannot write {}", lock.display()), e))?;
+            Ok(())
+        });
+        match created {
+            Ok(((), guard)) => return Ok(guard),
+            Err(SimError::Io { source, .. }) if source.kind() == io::ErrorKind::AlreadyExists => {
+                let pid = fs::read_to_string(lock)
+                    .ok()
+                    .and_then(|s| s.trim().parse::<u32>().ok());
+                if attempt == 0 && pid.is_some_and(|p| !process_alive(p)) {
+                    let _ = fs::remove_file(lock);
+                    continue;
+                }
+                return Err(SimError::Inconsistent(format!(
+                    "output folder {} is being written by another ridesim run ({}, lock file {}): wait for it to finish, or remove the lock file if no ridesim runs",
+                    target.display(),
+                    pid.map_or("process unknown".to_string(), |p| format!("PID {p}")),
+                    lock.display()
+                )));
+            }
+            Err(e) => return Err(e),
+        }
+    }
+    Err(SimError::Inconsistent(format!(
+        "cannot lock output folder {}",
+        target.display()
+    )))
 }
 
 impl StagedDir {
-    /// Prepares to write the folder `target`: refused if it exists and is not a folder, holds
-    /// anything but a ridesim report, or holds a report and `replace` is false. The temporary
-    /// folder is registered with `cancel`.
+    /// Prepares to write the folder `target`: takes its lock, then refuses it unless
+    /// [`check_replaceable`] allows it (missing, empty, or a ridesim report with `replace`).
+    /// The temporary folder and the lock are registered (owned by `cancel`, if given).
     ///
     /// # Errors
     /// As above, and a missing parent folder or an uncreatable temporary folder.
     pub fn create(target: &Path, replace: bool, cancel: Option<&CancelToken>) -> SimResult<Self> {
-        let holds = holds_report(target);
-        if target.exists() {
-            if !target.is_dir() {
-                return Err(SimError::Inconsistent(format!(
-                    "output folder {} exists and is not a folder",
-                    target.display()
-                )));
-            }
-            let empty = fs::read_dir(target)
-                .map(|mut d| d.next().is_none())
-                .unwrap_or(false);
-            if holds && !replace {
-                return Err(SimError::Inconsistent(format!(
-                    "output folder {} already holds a report (use --force to replace it)",
-                    target.display()
-                )));
-            }
-            if !holds && !empty {
-                return Err(SimError::Inconsistent(format!(
-                    "output folder {} exists and does not hold a ridesim report: refusing to replace it",
-                    target.display()
-                )));
-            }
-        }
         let parent = target
             .parent()
             .filter(|p| !p.as_os_str().is_empty())
@@ -194,20 +606,34 @@ impl StagedDir {
         let name = target
             .file_name()
             .map_or("report".into(), |n| n.to_string_lossy().into_owned());
+        let lock = parent.join(format!(".{name}.lock"));
+        let lock_guard = acquire_lock(&lock, target, cancel)?;
+        let unlock = |e: SimError| {
+            let _ = fs::remove_file(&lock);
+            e
+        };
+        check_replaceable(target, replace).map_err(unlock)?;
         let temp = parent.join(format!(".{name}.tmp-{}", std::process::id()));
-        let _ = fs::remove_dir_all(&temp);
-        fs::create_dir_all(&temp).map_err(|e| {
-            SimError::io(
-                format!("cannot create output folder {}", target.display()),
-                e,
-            )
-        })?;
+        let ((), guard) = create_temporary(cancel, &temp, || {
+            remove_stale(&temp);
+            fs::create_dir(&temp).map_err(|e| {
+                SimError::io(
+                    format!("cannot create output folder {}", target.display()),
+                    e,
+                )
+            })
+        })
+        .map_err(unlock)?;
         Ok(StagedDir {
-            _guard: cancel.map(|c| c.track_temporary(&temp)),
+            _guard: guard,
+            _lock_guard: lock_guard,
             temp,
             target: target.to_path_buf(),
             parent,
+            lock,
+            replace,
             installed: false,
+            cancel: cancel.cloned(),
         })
     }
 
@@ -221,28 +647,53 @@ impl StagedDir {
         &self.target
     }
 
-    /// Moves the finished folder into place (replacing the old report, if any).
+    /// Writes the [`REPORT_MARKER`] (every file in the folder) and moves the finished folder into
+    /// place, replacing the old report, if any, after checking it again (it may have changed
+    /// during the run).
     ///
     /// # Errors
-    /// A rename that fails; the temporary folder is then removed.
+    /// The target may no longer be replaced; a write or rename that fails (the temporary folder
+    /// is then removed, the old report kept).
     pub fn install(mut self) -> SimResult<()> {
+        check_replaceable(&self.target, self.replace)?;
+        let mut files = Vec::new();
+        list_files(&self.temp, "", &mut files)?;
+        let marker = serde_json::json!({
+            "written_by": concat!("ridesim-sim ", env!("CARGO_PKG_VERSION")),
+            "about": "the files ridesim wrote into this report folder: `ridesim compare --force` replaces the folder only while every entry in it is listed here",
+            "files": files,
+        });
+        let text = serde_json::to_string_pretty(&marker).unwrap_or_default();
+        fs::write(self.temp.join(REPORT_MARKER), text + "\n").map_err(|e| {
+            SimError::io(
+                format!("cannot write the report into {}", self.temp.display()),
+                e,
+            )
+        })?;
         let out = self.target.clone();
         let mv = |from: &Path| {
             fs::rename(from, &out).map_err(|e| {
                 SimError::io(format!("cannot move the report into {}", out.display()), e)
             })
         };
-        if out.exists() {
+        if fs::symlink_metadata(&out).is_ok() {
             let name = out
                 .file_name()
                 .map_or("report".into(), |n| n.to_string_lossy().into_owned());
             let old = self
                 .parent
                 .join(format!(".{name}.old-{}", std::process::id()));
-            fs::rename(&out, &old)
-                .map_err(|e| SimError::io(format!("cannot replace {}", out.display()), e))?;
-            mv(&self.temp)?;
+            let ((), old_guard) = create_temporary(self.cancel.as_ref(), &old, || {
+                remove_stale(&old);
+                fs::rename(&out, &old)
+                    .map_err(|e| SimError::io(format!("cannot replace {}", out.display()), e))
+            })?;
+            if let Err(e) = mv(&self.temp) {
+                let _ = fs::rename(&old, &out);
+                return Err(e);
+            }
             let _ = fs::remove_dir_all(&old);
+            drop(old_guard);
         } else {
             mv(&self.temp)?;
         }
@@ -256,6 +707,7 @@ impl Drop for StagedDir {
         if !self.installed {
             let _ = fs::remove_dir_all(&self.temp);
         }
+        let _ = fs::remove_file(&self.lock);
     }
 }
 
@@ -268,6 +720,15 @@ mod tests {
         let _ = fs::remove_dir_all(&d);
         fs::create_dir_all(&d).unwrap();
         d
+    }
+
+    fn names(d: &Path) -> Vec<String> {
+        let mut v: Vec<String> = fs::read_dir(d)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        v.sort();
+        v
     }
 
     #[test]
@@ -285,6 +746,39 @@ mod tests {
         assert_eq!(fs::read(&p).unwrap(), b"y");
         let e = AtomicFile::create(&p, false, None).err().unwrap();
         assert!(e.to_string().contains("already exists"), "{e}");
+        // A file that appears while writing is not replaced without overwrite.
+        let q = d.join("b.csv");
+        let mut f = AtomicFile::create(&q, false, None).unwrap();
+        fs::write(&q, "theirs").unwrap();
+        f.write_all(b"ours").unwrap();
+        assert!(f.commit().is_err());
+        assert_eq!(fs::read(&q).unwrap(), b"theirs");
+        assert_eq!(names(&d), ["a.csv", "b.csv"]);
+        fs::remove_dir_all(&d).unwrap();
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn only_regular_files_are_outputs() {
+        let d = scratch("kinds");
+        let target = d.join("t.txt");
+        fs::write(&target, "keep").unwrap();
+        let link = d.join("l.json");
+        std::os::unix::fs::symlink(&target, &link).unwrap();
+        for (p, what) in [
+            (link.as_path(), "symbolic link"),
+            (Path::new("/dev/null"), "character device"),
+            (d.as_path(), "folder"),
+        ] {
+            let e = write_file(p, b"x", true, None).unwrap_err().to_string();
+            assert!(
+                e.contains(what) && e.contains(&p.display().to_string()),
+                "{e}"
+            );
+        }
+        assert_eq!(fs::read(&target).unwrap(), b"keep");
+        assert!(ensure_not_input(&link, &[&target]).is_err(), "same inode");
+        assert!(ensure_not_input(&d.join("new.json"), &[&target]).is_ok());
         fs::remove_dir_all(&d).unwrap();
     }
 
@@ -296,6 +790,51 @@ mod tests {
         fs::write(out.join("thesis.tex"), "x").unwrap();
         let e = StagedDir::create(&out, true, None).unwrap_err();
         assert!(e.to_string().contains("refusing"), "{e}");
+        // A report written by ridesim is replaced, but not once a user file is added to it.
+        let rep = d.join("rep");
+        let s = StagedDir::create(&rep, false, None).unwrap();
+        fs::create_dir(s.path().join("mcap")).unwrap();
+        fs::write(s.path().join("mcap/a.mcap"), "m").unwrap();
+        fs::write(s.path().join("report.md"), "r").unwrap();
+        s.install().unwrap();
+        assert_eq!(read_marker(&rep).unwrap(), ["mcap/a.mcap", "report.md"]);
+        let e = StagedDir::create(&rep, false, None).unwrap_err();
+        assert!(e.to_string().contains("--force"), "{e}");
+        StagedDir::create(&rep, true, None)
+            .unwrap()
+            .install()
+            .unwrap();
+        assert_eq!(read_marker(&rep).unwrap(), Vec::<String>::new());
+        fs::write(rep.join("notes.txt"), "mine").unwrap();
+        let e = StagedDir::create(&rep, true, None).unwrap_err();
+        assert!(e.to_string().contains("`notes.txt`"), "{e}");
+        assert_eq!(names(&d), ["r", "rep"]);
         fs::remove_dir_all(&d).unwrap();
+    }
+
+    #[test]
+    fn a_locked_folder_is_refused() {
+        let d = scratch("lock");
+        let out = d.join("rep");
+        let first = StagedDir::create(&out, false, None).unwrap();
+        let e = StagedDir::create(&out, false, None).unwrap_err();
+        assert!(e.to_string().contains("another ridesim run"), "{e}");
+        drop(first);
+        // A stale lock (a process that is gone) is taken over.
+        fs::write(d.join(".rep.lock"), "4000000000\n").unwrap();
+        let s = StagedDir::create(&out, false, None);
+        if Path::new("/proc/self").exists() {
+            s.unwrap().install().unwrap();
+        }
+        let _ = fs::remove_file(d.join(".rep.lock"));
+        fs::remove_dir_all(&d).unwrap();
+    }
+
+    #[test]
+    fn numbers_and_names_stay_readable() {
+        assert_eq!(fmt_value(1e308), "1e308");
+        assert_eq!(fmt_value(0.5), "0.5");
+        assert_eq!(fmt_value(0.0), "0");
+        assert_eq!(escape_control("x\u{7}\ty"), "x\\u{7}\\ty");
     }
 }

@@ -105,7 +105,17 @@ pub struct McapRecording {
     stopped: bool,
     pending: Pending,
     cancel: Option<CancelToken>,
-    _guard: Option<TemporaryGuard>,
+    extent: Extent,
+    failure: Option<ridesim_record::RecordError>,
+    _guard: TemporaryGuard,
+}
+
+/// What a drive plans, to state in the metadata what was simulated instead.
+#[derive(Clone, Copy, Debug)]
+struct Extent {
+    dt_s: f64,
+    speed_m_per_s: f64,
+    planned_steps: u64,
 }
 
 fn log_time_ns(sample: &StepSample) -> u64 {
@@ -125,6 +135,41 @@ pub fn settings_metadata(v: &Value) -> BTreeMap<String, String> {
         }
     }
     m
+}
+
+/// States in a drive's summary or settings JSON what was simulated rather than what was planned:
+/// `length_m`, `duration_s` of the `steps_done` steps (of `dt_s` at `speed_m_per_s`), beside
+/// `planned_length_m`, `planned_duration_s`, `planned_steps`, and `steps_done`, `completed`. An
+/// interrupted drive's files then never claim the full planned length.
+///
+/// ```
+/// let mut v = serde_json::json!({"length_m": 2000.0, "duration_s": 100.0});
+/// ridesim_sim::record::state_simulated_extent(&mut v, 500, 100_000, 0.001, 20.0);
+/// assert_eq!(v["length_m"], 10.0);
+/// assert_eq!(v["planned_length_m"], 2000.0);
+/// assert_eq!(v["completed"], false);
+/// ```
+pub fn state_simulated_extent(
+    v: &mut Value,
+    steps_done: u64,
+    planned_steps: u64,
+    dt_s: f64,
+    speed_m_per_s: f64,
+) {
+    if let Value::Object(o) = v {
+        let planned_s = planned_steps as f64 * dt_s;
+        let done_s = steps_done as f64 * dt_s;
+        o.insert("planned_steps".into(), planned_steps.into());
+        o.insert("planned_duration_s".into(), planned_s.into());
+        o.insert(
+            "planned_length_m".into(),
+            (speed_m_per_s * planned_s).into(),
+        );
+        o.insert("duration_s".into(), done_s.into());
+        o.insert("length_m".into(), (speed_m_per_s * done_s).into());
+        o.insert("steps_done".into(), steps_done.into());
+        o.insert("completed".into(), (steps_done == planned_steps).into());
+    }
 }
 
 impl McapRecording {
@@ -163,14 +208,18 @@ impl McapRecording {
         .decimated(SCENE_ROAD_DX_M);
         let rec_options = RecorderOptions::new().byte_limit(options.max_bytes);
         let geometry = VehicleGeometry::passenger_car(model.corners.map(|_, c| [c.x_m, c.y_m]));
-        let file = FileRecorder::create(
-            &options.path,
-            options.overwrite,
-            &rec_options,
-            geometry,
-            road,
-        )?;
-        let guard = cancel.map(|c| c.track_temporary(file.temp_path()));
+        // The temporary file is created and registered as one step (an abort that removes the
+        // registered temporaries either comes first and refuses it, or removes it).
+        let temp = ridesim_record::temp_path_for(&options.path);
+        let (file, guard) = crate::cancel::create_temporary(cancel, &temp, || {
+            Ok(FileRecorder::create(
+                &options.path,
+                options.overwrite,
+                &rec_options,
+                geometry,
+                road,
+            )?)
+        })?;
         let rear_axle_start_m = drive.start_m;
         let recording: BTreeMap<String, String> = [
             ("base_time_ns", BASE_TIME_NS.to_string()),
@@ -180,7 +229,7 @@ impl McapRecording {
                     .to_string(),
             ),
             ("dt_s", dt_s.to_string()),
-            ("steps", drive.steps.to_string()),
+            ("planned_steps", drive.steps.to_string()),
             ("simulation_rate_hz", sim_rate_hz.to_string()),
             ("record_rate_hz", record_rate_hz.to_string()),
             ("scene_rate_hz", scene_rate_hz.to_string()),
@@ -225,6 +274,12 @@ impl McapRecording {
             stopped: false,
             pending,
             cancel: cancel.cloned(),
+            failure: None,
+            extent: Extent {
+                dt_s,
+                speed_m_per_s: drive.speed_m_per_s,
+                planned_steps: drive.steps,
+            },
             _guard: guard,
         })
     }
@@ -232,6 +287,13 @@ impl McapRecording {
     /// Whether the recording stopped the drive early (cancelled).
     pub fn stopped(&self) -> bool {
         self.stopped
+    }
+
+    /// The error that made the recording fail the drive (a full disk, ...), typed: the solver
+    /// passes an observer's error on as text only, so a caller that needs its kind (the exit
+    /// code of a full disk) takes it from here.
+    pub fn take_failure(&mut self) -> Option<ridesim_record::RecordError> {
+        self.failure.take()
     }
 
     fn record(&mut self, s: &StepSample) -> ridesim_record::RecordResult<()> {
@@ -291,10 +353,25 @@ impl McapRecording {
             observed,
             stopped,
             pending,
+            extent,
             _guard,
             ..
         } = self;
-        let mut meta: BTreeMap<String, String> = match summary {
+        // The steps simulated: the summary's `steps_done` (a drive's summary JSON), else the
+        // steps observed.
+        let steps_done = summary
+            .get("steps_done")
+            .and_then(Value::as_u64)
+            .unwrap_or(observed);
+        let mut summary = summary.clone();
+        state_simulated_extent(
+            &mut summary,
+            steps_done,
+            extent.planned_steps,
+            extent.dt_s,
+            extent.speed_m_per_s,
+        );
+        let mut meta: BTreeMap<String, String> = match &summary {
             Value::Object(o) => o.iter().map(|(k, v)| (k.clone(), v.to_string())).collect(),
             _ => BTreeMap::new(),
         };
@@ -302,7 +379,27 @@ impl McapRecording {
         meta.insert("interrupted".into(), stopped.to_string());
         let rec = file.recorder();
         for (name, m) in &pending.metadata {
-            rec.write_metadata(name, m)?;
+            let mut m = m.clone();
+            // `settings` and `recording` were made before the drive: state what was simulated.
+            for key in [
+                "length_m",
+                "duration_s",
+                "planned_length_m",
+                "planned_duration_s",
+                "steps_done",
+                "completed",
+            ] {
+                if let Some(v) = summary.get(key)
+                    && (*name == "settings" || key.starts_with("steps") || key == "completed")
+                {
+                    let v = match v {
+                        Value::String(s) => s.clone(),
+                        v => v.to_string(),
+                    };
+                    m.insert(key.to_string(), v);
+                }
+            }
+            rec.write_metadata(name, &m)?;
         }
         rec.write_metadata("summary", &meta)?;
         for (name, data) in &pending.attachments {
@@ -319,13 +416,29 @@ impl Observer for McapRecording {
             self.stopped = true;
             return Ok(Flow::Stop);
         }
-        self.record(sample)?;
+        if let Err(e) = self.record(sample) {
+            let text = e.to_string();
+            self.failure = Some(e);
+            return Err(text.into());
+        }
         self.observed += 1;
         Ok(Flow::Continue)
     }
 }
 
 impl Drive {
+    /// [`state_simulated_extent`] for this drive and `outcome`: the summary JSON then states the
+    /// length and duration simulated, beside the planned ones.
+    pub fn state_simulated(&self, summary: &mut Value, outcome: &DriveOutcome) {
+        state_simulated_extent(
+            summary,
+            outcome.steps_done,
+            self.steps,
+            self.settings.dt_s,
+            self.speed_m_per_s,
+        );
+    }
+
     /// Runs the drive while recording it to MCAP (with `extra` observing too), and finishes the
     /// file with the drive's summary JSON and `spectral` if given.
     ///
@@ -341,9 +454,15 @@ impl Drive {
         let mut rec = McapRecording::start(options, self, profile, cancel)?;
         let outcome = {
             let mut tee = ridesim_solver::Tee(&mut rec, extra);
-            self.run(profile, &mut tee, cancel)?
+            self.run(profile, &mut tee, cancel)
         };
-        rec.finish(&self.summary_json(&outcome, None))?;
+        let outcome = match outcome {
+            Ok(o) => o,
+            Err(e) => return Err(rec.take_failure().map_or(e, SimError::from)),
+        };
+        let mut summary = self.summary_json(&outcome, None);
+        self.state_simulated(&mut summary, &outcome);
+        rec.finish(&summary)?;
         Ok(outcome)
     }
 }

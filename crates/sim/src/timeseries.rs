@@ -62,6 +62,7 @@ pub struct TimeseriesWriter {
     rows: Decimator,
     written: u64,
     row: Vec<f64>,
+    failure: Option<SimError>,
 }
 
 impl TimeseriesWriter {
@@ -90,7 +91,14 @@ impl TimeseriesWriter {
             rows: Decimator::new(dt_s, rate),
             written: 0,
             row: Vec::with_capacity(12 + 24),
+            failure: None,
         })
+    }
+
+    /// The write error that made the writer fail the drive (a full disk, ...), typed: the
+    /// solver passes an observer's error on as text only.
+    pub fn take_failure(&mut self) -> Option<SimError> {
+        self.failure.take()
     }
 
     /// Rows written so far.
@@ -157,7 +165,17 @@ impl Observer for TimeseriesWriter {
         if let Some(v) = self.row.iter().find(|v| !v.is_finite()) {
             return Err(format!("time series: non-finite value {v} at t = {} s", s.t_s).into());
         }
-        self.csv.serialize(&self.row)?;
+        if let Err(e) = self.csv.serialize(&self.row) {
+            let text = e.to_string();
+            self.failure = Some(match e.into_kind() {
+                csv::ErrorKind::Io(io) => SimError::io("cannot write the time-series file", io),
+                _ => SimError::Format {
+                    what: "the time-series file".into(),
+                    message: text.clone(),
+                },
+            });
+            return Err(text.into());
+        }
         self.written += 1;
         Ok(Flow::Continue)
     }
