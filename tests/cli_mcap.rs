@@ -162,7 +162,13 @@ fn full_disk_mid_run_leaves_no_file() {
     let path = dir.join("full.mcap");
     // The hidden byte limit makes the writer fail like a full disk after 1 MB.
     let run = drive_mcap(&path, &["--mcap-max-bytes", "1000000"]);
-    assert_bad_input(&run, &["MCAP", "limit"]);
+    // A full disk is a runtime failure (exit 1, docs/reliability.md), in one line.
+    assert_eq!(run.code, 1, "{}", run.stderr);
+    assert!(!run.stderr.contains("panicked"), "{}", run.stderr);
+    assert_eq!(run.stderr.trim().lines().count(), 1, "{}", run.stderr);
+    for n in ["MCAP", "limit"] {
+        assert!(run.stderr.contains(n), "{}", run.stderr);
+    }
     assert!(files_in(&dir).is_empty(), "{:?}", files_in(&dir));
 }
 

@@ -1,14 +1,19 @@
 //! `ridesim`: the command-line interface. A thin layer that parses arguments (clap), calls the
-//! `ridesim-sim` library and renders its results (tables on stdout, files). Every error is
-//! printed as one line on stderr with exit code 2; an interrupted run (Ctrl-C) exits with 130.
+//! `ridesim-sim` library and renders its results (tables on stdout through [`out`], files).
+//!
+//! Exit codes (docs/reliability.md): 0 success; 1 a runtime failure of the environment (disk
+//! full, file too large, I/O error, stdout full); 2 bad input (every error is one line on
+//! stderr, clap's included); 128 + n after signal n (130 for SIGINT, 143 SIGTERM, 129 SIGHUP);
+//! 141 when stdout's reader has gone (broken pipe, quietly).
 
 mod commands;
+mod out;
 mod progress;
 
 use clap::{Parser, Subcommand};
 use ridesim_sim::{CancelToken, SimError};
 use std::process::ExitCode;
-use std::sync::atomic::{AtomicU32, Ordering};
+use std::sync::atomic::{AtomicI32, AtomicU32, Ordering};
 
 /// Time-domain road-excitation simulator for vehicle ride and road holding.
 #[derive(Parser, Debug)]
@@ -60,21 +65,72 @@ fn run(cli: Cli, cancel: &CancelToken) -> anyhow::Result<()> {
     }
 }
 
-/// Ctrl-C: the first press cancels the work (drives stop and finish their files, studies stop
-/// and remove their unfinished report); the second removes every temporary file and exits 130.
-fn install_ctrlc(cancel: &CancelToken) {
-    static PRESSES: AtomicU32 = AtomicU32::new(0);
+impl Command {
+    /// Whether the command watches the cancel token (stops and finishes or removes its outputs
+    /// on the first signal); the others are aborted at once.
+    fn cancellable(&self) -> bool {
+        matches!(
+            self,
+            Command::Drive(_) | Command::Compare(_) | Command::Envelope(_)
+        )
+    }
+}
+
+/// The first signal received (0: none).
+static FIRST_SIGNAL: AtomicI32 = AtomicI32::new(0);
+
+fn signal_name(sig: i32) -> &'static str {
+    use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
+    match sig {
+        SIGINT => "SIGINT",
+        SIGTERM => "SIGTERM",
+        SIGHUP => "SIGHUP",
+        _ => "signal",
+    }
+}
+
+/// The exit code after signal `sig`: 128 + its number (130 for SIGINT).
+fn signal_exit_code(sig: i32) -> u8 {
+    u8::try_from(128 + sig).unwrap_or(130)
+}
+
+/// Signals, in one place. SIGINT, SIGTERM and SIGHUP: the first cancels the work of a
+/// cancellable command (drives stop and finish their files with what was simulated, studies
+/// stop and remove their unfinished report) and aborts any other; a second removes every
+/// registered temporary file and folder ([`ridesim_sim::remove_all_temporaries`]) and exits at
+/// once. Exit code 128 + the first signal's number. SIGXFSZ (the file size limit): caught so
+/// that the write fails with EFBIG, an ordinary write error (the output is not written, exit 1),
+/// instead of killing the process and leaving its temporary file. SIGPIPE stays ignored (Rust's
+/// default): a closed stdout is the EPIPE error that [`out`] handles.
+fn install_signals(cancel: &CancelToken, cancellable: bool) {
+    use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM, SIGXFSZ};
+    let _ = signal_hook::flag::register(SIGXFSZ, std::sync::Arc::default());
+    let Ok(mut signals) = signal_hook::iterator::Signals::new([SIGINT, SIGTERM, SIGHUP]) else {
+        return;
+    };
+    static RECEIVED: AtomicU32 = AtomicU32::new(0);
     let token = cancel.clone();
-    let _ = ctrlc::set_handler(move || {
-        if PRESSES.fetch_add(1, Ordering::SeqCst) == 0 {
-            token.cancel();
-            eprintln!(
-                "\nridesim: interrupted, finishing what was simulated (Ctrl-C again to abort)"
-            );
-        } else {
-            token.remove_temporaries();
-            eprintln!("\nridesim: aborted; no output written");
-            std::process::exit(130);
+    std::thread::spawn(move || {
+        for sig in signals.forever() {
+            let n = RECEIVED.fetch_add(1, Ordering::SeqCst);
+            if n == 0 {
+                FIRST_SIGNAL.store(sig, Ordering::SeqCst);
+            }
+            let first = FIRST_SIGNAL.load(Ordering::SeqCst);
+            if n == 0 && cancellable {
+                token.cancel();
+                out::eprint(format!(
+                    "\nridesim: interrupted ({}), finishing what was simulated (send it again to abort)",
+                    signal_name(sig)
+                ));
+            } else {
+                let removed = ridesim_sim::remove_all_temporaries();
+                out::eprint(format!(
+                    "\nridesim: aborted ({}); {removed} unfinished temporary file(s) removed",
+                    signal_name(sig)
+                ));
+                std::process::exit(i32::from(signal_exit_code(first)));
+            }
         }
     });
 }
@@ -99,6 +155,35 @@ fn replace_word(text: &str, word: &str, with: &str) -> String {
     out
 }
 
+/// `text` with every number written out in more than 24 characters (`{}` of 1e308 is 309
+/// digits) rewritten in exponent form by [`ridesim_sim::output::fmt_value`]; shorter ones (every
+/// u64 seed) stay as they are.
+fn readable_numbers(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    let chars: Vec<char> = text.chars().collect();
+    let mut i = 0;
+    while i < chars.len() {
+        let starts = chars[i].is_ascii_digit()
+            && (i == 0 || !(chars[i - 1].is_alphanumeric() || chars[i - 1] == '.'));
+        if starts {
+            let mut j = i;
+            while j < chars.len() && (chars[j].is_ascii_digit() || chars[j] == '.') {
+                j += 1;
+            }
+            let token: String = chars[i..j].iter().collect();
+            match token.parse::<f64>() {
+                Ok(v) if token.len() > 24 => out.push_str(&ridesim_sim::output::fmt_value(v)),
+                _ => out.push_str(&token),
+            }
+            i = j;
+        } else {
+            out.push(chars[i]);
+            i += 1;
+        }
+    }
+    out
+}
+
 /// The one-line message of an error; the library's option names (`dt_s`) become the flags
 /// that set them (`--dt-s`).
 fn message(err: &anyhow::Error) -> String {
@@ -114,7 +199,9 @@ fn message(err: &anyhow::Error) -> String {
             msg.push_str(&text);
         }
     }
-    let mut msg = msg.replace('\n', " ");
+    let mut msg = readable_numbers(&ridesim_sim::output::escape_control(
+        &msg.replace('\n', " "),
+    ));
     for cause in err.chain() {
         if let Some(SimError::Invalid { option, .. }) = cause.downcast_ref::<SimError>() {
             let flag = format!("--{}", option.replace('_', "-"));
@@ -124,16 +211,130 @@ fn message(err: &anyhow::Error) -> String {
     msg
 }
 
+/// Whether an I/O error is a failure of the environment (exit 1) rather than bad input; an
+/// error wrapping another (a compression stream's) is looked into.
+fn is_runtime_failure(e: &std::io::Error) -> bool {
+    use std::io::ErrorKind as K;
+    matches!(
+        e.kind(),
+        K::StorageFull | K::FileTooLarge | K::QuotaExceeded | K::WriteZero
+    ) || e.raw_os_error() == Some(5)
+        || e.get_ref()
+            .and_then(|inner| inner.downcast_ref::<std::io::Error>())
+            .is_some_and(is_runtime_failure)
+}
+
+/// The exit code of an error: 1 for a runtime failure (disk full, file too large, I/O error)
+/// anywhere in its chain, 2 otherwise (bad input).
+fn exit_code(err: &anyhow::Error) -> u8 {
+    fn walk(mut e: Option<&(dyn std::error::Error + 'static)>) -> bool {
+        while let Some(c) = e {
+            if c.downcast_ref::<std::io::Error>()
+                .is_some_and(is_runtime_failure)
+            {
+                return true;
+            }
+            // The MCAP writer's error is not a `source` of RecordError::Mcap: look inside.
+            if let Some(ridesim_record::RecordError::Mcap(m)) =
+                c.downcast_ref::<ridesim_record::RecordError>()
+                && walk(Some(m))
+            {
+                return true;
+            }
+            if let Some(SimError::Record(ridesim_record::RecordError::Mcap(m))) =
+                c.downcast_ref::<SimError>()
+                && walk(Some(m))
+            {
+                return true;
+            }
+            e = c.source();
+        }
+        false
+    }
+    if err.chain().any(|c| walk(Some(c))) {
+        1
+    } else {
+        2
+    }
+}
+
+/// The program name and subcommand of a clap usage line (`ridesim drive`).
+fn usage_command(e: &clap::Error) -> String {
+    use clap::error::{ContextKind, ContextValue};
+    if let Some(ContextValue::StyledStr(u)) = e.get(ContextKind::Usage) {
+        let u = u.to_string();
+        let words: Vec<&str> = u
+            .trim_start_matches("Usage:")
+            .split_whitespace()
+            .take_while(|w| !w.starts_with(['[', '<', '-']))
+            .collect();
+        if !words.is_empty() {
+            return words.join(" ");
+        }
+    }
+    "ridesim".into()
+}
+
+/// clap's error as one line on stderr, exit 2; `--help` and `--version` print as usual, exit 0.
+fn clap_exit(e: &clap::Error) -> ExitCode {
+    use clap::error::{ContextKind, ContextValue, ErrorKind};
+    match e.kind() {
+        ErrorKind::DisplayHelp | ErrorKind::DisplayVersion => {
+            let _ = e.print();
+            return ExitCode::SUCCESS;
+        }
+        ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand | ErrorKind::MissingSubcommand => {
+            out::eprint(format!(
+                "ridesim: error: a subcommand is required (see `{} --help`)",
+                usage_command(e)
+            ));
+            return ExitCode::from(2);
+        }
+        _ => {}
+    }
+    // The error's first paragraph on one line (clap lists missing arguments below it).
+    let text = e.render().to_string();
+    let first: Vec<&str> = text
+        .lines()
+        .map(str::trim)
+        .skip_while(|l| l.is_empty())
+        .take_while(|l| !l.is_empty() && !l.starts_with("Usage:") && !l.starts_with("tip:"))
+        .collect();
+    let first = if first.is_empty() {
+        "invalid arguments".to_string()
+    } else {
+        first.join(" ")
+    };
+    let mut line = format!(
+        "ridesim: error: {}",
+        first.strip_prefix("error: ").unwrap_or(&first)
+    );
+    if let Some(ContextValue::String(s)) = e.get(ContextKind::SuggestedArg) {
+        line.push_str(&format!(" (did you mean `{s}`?)"));
+    }
+    line.push_str(&format!(" (see `{} --help`)", usage_command(e)));
+    out::eprint(line);
+    ExitCode::from(2)
+}
+
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => return clap_exit(&e),
+    };
     let cancel = CancelToken::new();
-    install_ctrlc(&cancel);
-    match run(cli, &cancel) {
+    install_signals(&cancel, cli.command.cancellable());
+    let result = run(cli, &cancel);
+    let signal = FIRST_SIGNAL.load(Ordering::SeqCst);
+    match result {
         Ok(()) => ExitCode::SUCCESS,
-        Err(err) if err.downcast_ref::<Interrupted>().is_some() => ExitCode::from(130),
+        Err(err) if err.downcast_ref::<Interrupted>().is_some() => {
+            ExitCode::from(signal_exit_code(if signal == 0 { 2 } else { signal }))
+        }
+        Err(err) if err.downcast_ref::<out::StdoutClosed>().is_some() => ExitCode::from(141),
         Err(err) => {
-            eprintln!("ridesim: error: {}", message(&err));
-            ExitCode::from(2)
+            out::eprint(format!("ridesim: error: {}", message(&err)));
+            ExitCode::from(exit_code(&err))
         }
     }
 }
@@ -153,5 +354,11 @@ mod tests {
             "--dt-s = 0.5 s advances 10 m, more than dx_m = 0.05 m: use --dt-s <= 0.0025 s"
         );
         assert_eq!(replace_word("dt_sx dt_s", "dt_s", "X"), "dt_sx X");
+        let huge = format!("got {} km/h, seed 18446744073709551615", 1e308);
+        assert_eq!(
+            readable_numbers(&huge),
+            "got 1e308 km/h, seed 18446744073709551615"
+        );
+        assert_eq!(readable_numbers(&format!("x {}", 1e-30)), "x 1e-30");
     }
 }

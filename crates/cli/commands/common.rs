@@ -4,9 +4,10 @@
 use anyhow::{Result, bail};
 use clap::{Args, ValueEnum};
 use ridesim_road::{AmplitudeMode, CoherenceModel, Iso8608Class};
+use ridesim_sim::output::fmt_value;
 use ridesim_sim::{DriveSettings, RecordingOptions, RoadOverrides, RoadSource};
 use ridesim_solver::{Contact, Scheme};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// Integrator choice on the command line.
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
@@ -118,6 +119,78 @@ pub struct RoadOptions {
     pub enveloping_length_m: Option<f64>,
 }
 
+/// The input files among a command's arguments: the vehicle file, tire files (either side of
+/// `FRONT,REAR`), road files and model files, for [`ridesim_sim::output::ensure_not_input`].
+/// Built-in names are not files and are left out.
+pub fn input_files(
+    vehicle: Option<&Path>,
+    tire_sets: &[String],
+    roads: &[PathBuf],
+    models: &[String],
+) -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = vehicle.into_iter().map(Path::to_path_buf).collect();
+    v.extend(roads.iter().cloned());
+    for name in tire_sets
+        .iter()
+        .flat_map(|t| t.split(','))
+        .chain(models.iter().map(String::as_str))
+    {
+        let p = Path::new(name.trim());
+        if p.is_file() {
+            v.push(p.to_path_buf());
+        }
+    }
+    v
+}
+
+/// Refuses an output that is one of `inputs` or the same file as another output.
+///
+/// # Errors
+/// As [`ridesim_sim::output::ensure_not_input`] and
+/// [`ridesim_sim::output::ensure_distinct_outputs`].
+pub fn check_outputs(outputs: &[&Path], inputs: &[PathBuf]) -> Result<()> {
+    for o in outputs {
+        ridesim_sim::output::ensure_not_input(o, inputs)?;
+    }
+    ridesim_sim::output::ensure_distinct_outputs(outputs)?;
+    Ok(())
+}
+
+/// Refuses a list flag that names an item twice (`--seeds 1,1`), naming the flag and the item.
+/// `key` says when two items are the same (e.g. case-insensitive class letters).
+///
+/// # Errors
+/// The first repeated item.
+pub fn refuse_duplicates<T, K: PartialEq>(
+    flag: &str,
+    items: &[T],
+    key: impl Fn(&T) -> K,
+    show: impl Fn(&T) -> String,
+) -> Result<()> {
+    for (i, a) in items.iter().enumerate() {
+        if items[..i].iter().any(|b| key(b) == key(a)) {
+            bail!(
+                "{flag}: {} is given twice (each item may appear once)",
+                show(a)
+            );
+        }
+    }
+    Ok(())
+}
+
+/// Refuses repeated speeds (`--speeds-kmh 50,50`), printed readably.
+///
+/// # Errors
+/// The first repeated speed.
+pub fn refuse_duplicate_speeds(flag: &str, speeds_kmh: &[f64]) -> Result<()> {
+    refuse_duplicates(
+        flag,
+        speeds_kmh,
+        |v| *v,
+        |v| format!("{} km/h", fmt_value(*v)),
+    )
+}
+
 /// Parses `--seed` (an integer 0..=2^64-1), with a one-line error naming the flag.
 ///
 /// # Errors
@@ -206,7 +279,7 @@ pub struct RecordArgs {
     #[arg(long)]
     pub force: bool,
     /// Fail once the MCAP file would exceed this many bytes (tests simulate a full disk with it).
-    #[arg(long, value_name = "BYTES", hide = true)]
+    #[arg(long, value_name = "BYTES", hide = true, allow_negative_numbers = true)]
     pub mcap_max_bytes: Option<u64>,
 }
 

@@ -3,7 +3,7 @@
 //! the library write the report folder atomically (built beside the target, swapped in at the
 //! end; only an empty folder or an earlier ridesim report is ever replaced).
 
-use super::common::{SimOptions, parse_seed};
+use super::common::{SimOptions, parse_seed, refuse_duplicate_speeds, refuse_duplicates};
 use crate::Interrupted;
 use crate::progress::Progress;
 use anyhow::{Result, bail};
@@ -20,7 +20,12 @@ use std::path::PathBuf;
 #[derive(Args, Debug)]
 pub struct CompareArgs {
     /// Paper scenarios to compare (default all 12).
-    #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_delimiter = ',',
+        allow_negative_numbers = true,
+        allow_hyphen_values = true
+    )]
     pub scenarios: Vec<i64>,
     /// Extra custom tire sets FRONT,REAR (repeatable; built-in names or tire JSON files).
     #[arg(long)]
@@ -36,10 +41,20 @@ pub struct CompareArgs {
     #[arg(long)]
     pub road: Vec<PathBuf>,
     /// Speeds, km/h (default 50,80,110).
-    #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_delimiter = ',',
+        allow_negative_numbers = true,
+        allow_hyphen_values = true
+    )]
     pub speeds_kmh: Vec<f64>,
     /// Road realisation seeds (default 1,2,3); they replace the seed of road files too.
-    #[arg(long, value_delimiter = ',')]
+    #[arg(
+        long,
+        value_delimiter = ',',
+        allow_negative_numbers = true,
+        allow_hyphen_values = true
+    )]
     pub seeds: Vec<String>,
     /// Drive length per run on the class roads, m.
     #[arg(long, default_value_t = 2000.0, allow_negative_numbers = true)]
@@ -81,6 +96,15 @@ pub fn study(args: &CompareArgs) -> Result<Study> {
             .trim()
             .parse::<Iso8608Class>()
             .map_err(|e| anyhow::anyhow!("--classes: {e}"))?;
+        if roads
+            .iter()
+            .any(|r: &StudyRoad| r.label == StudyRoad::class(class).label)
+        {
+            bail!(
+                "--classes: class {} is given twice (each item may appear once)",
+                class.letter()
+            );
+        }
         roads.push(StudyRoad::class(class));
     }
     for p in &args.road {
@@ -101,9 +125,18 @@ pub fn study(args: &CompareArgs) -> Result<Study> {
         vec![1, 2, 3]
     } else {
         let parse = |s: &String| parse_seed("--seeds: seed", s);
-        args.seeds.iter().map(parse).collect::<Result<_>>()?
+        let seeds: Vec<u64> = args.seeds.iter().map(parse).collect::<Result<_>>()?;
+        refuse_duplicates("--seeds", &seeds, |s| *s, |s| format!("seed {s}"))?;
+        seeds
     };
+    refuse_duplicate_speeds("--speeds-kmh", &args.speeds_kmh)?;
     let mut models = select_models(&args.models)?;
+    refuse_duplicates(
+        "--models",
+        &models,
+        |m| m.name.clone(),
+        |m| format!("model {}", m.name),
+    )?;
     if args.sim.no_tire_damping {
         for m in &mut models {
             m.tire_damping = false;
@@ -126,9 +159,23 @@ pub fn study(args: &CompareArgs) -> Result<Study> {
     Ok(study)
 }
 
+/// The report is not written: the run was interrupted.
+fn interrupted(staged: StagedDir) -> anyhow::Error {
+    drop(staged);
+    crate::out::eprint("ridesim: compare interrupted; no report written");
+    Interrupted.into()
+}
+
 /// Runs the command.
 pub fn run(args: CompareArgs, cancel: &CancelToken) -> Result<()> {
     let study = study(&args)?;
+    let inputs = super::common::input_files(
+        args.vehicle.as_deref(),
+        &args.tires,
+        &args.road,
+        &args.models,
+    );
+    super::common::check_outputs(&[args.out.as_path()], &inputs)?;
     let staged = StagedDir::create(&args.out, args.force, Some(cancel))?;
     let mcap_dir = staged.path().join("mcap");
     if args.mcap {
@@ -144,38 +191,28 @@ pub fn run(args: CompareArgs, cancel: &CancelToken) -> Result<()> {
     });
     bar.finish_and_clear();
     let sweep = match result {
-        Err(SimError::Cancelled) => {
-            drop(staged);
-            eprintln!("ridesim: compare interrupted; no report written");
-            return Err(Interrupted.into());
-        }
+        Err(SimError::Cancelled) => return Err(interrupted(staged)),
         r => r?,
     };
     let envelope = match study.envelope(Some(cancel)) {
-        Err(SimError::Cancelled) => {
-            drop(staged);
-            eprintln!("ridesim: compare interrupted; no report written");
-            return Err(Interrupted.into());
-        }
+        Err(SimError::Cancelled) => return Err(interrupted(staged)),
         r => r?,
     };
     write_report(staged.path(), &study, &sweep, envelope.as_ref())?;
     if cancel.is_cancelled() {
-        drop(staged);
-        eprintln!("ridesim: compare interrupted; no report written");
-        return Err(Interrupted.into());
+        return Err(interrupted(staged));
     }
     let out = staged.target().to_path_buf();
     staged.install()?;
     if sweep.runs.is_empty() {
         bail!("the study had no runs");
     }
-    eprintln!(
+    crate::out::eprint(format!(
         "ridesim: {} runs in {:.1} s on {} thread(s); report in {}",
         sweep.runs.len(),
         sweep.elapsed_s,
         sweep.threads,
         out.display()
-    );
+    ));
     Ok(())
 }

@@ -91,6 +91,25 @@ pub fn run(args: DriveArgs, cancel: &CancelToken) -> Result<()> {
         &args.sim.settings(),
         &rung,
     )?;
+    // Outputs: never an input, never twice the same file, only regular files (checked before
+    // the run; the writers check again when they create and install).
+    let tires: Vec<String> = args.tires.iter().cloned().collect();
+    let roads: Vec<PathBuf> = args.road.road.iter().cloned().collect();
+    let inputs = super::common::input_files(
+        args.vehicle.as_deref(),
+        &tires,
+        &roads,
+        std::slice::from_ref(&args.model),
+    );
+    let outputs: Vec<&std::path::Path> = [
+        args.summary_json.as_deref(),
+        args.record.mcap.as_deref(),
+        args.record.timeseries.as_deref(),
+    ]
+    .into_iter()
+    .flatten()
+    .collect();
+    super::common::check_outputs(&outputs, &inputs)?;
     if let Some(p) = &args.summary_json {
         output::check_output_folder(p)?;
     }
@@ -126,13 +145,27 @@ pub fn run(args: DriveArgs, cancel: &CancelToken) -> Result<()> {
         drive.run(&profile, &mut all, Some(cancel))
     };
     progress.finish();
-    let outcome = outcome?;
+    // A writer's own error (typed: a full disk is exit 1) rather than the solver's text of it.
+    let outcome = match outcome {
+        Ok(o) => o,
+        Err(e) => {
+            if let Some(f) = recorder.as_mut().and_then(McapRecording::take_failure) {
+                return Err(ridesim_sim::SimError::from(f).into());
+            }
+            if let Some(f) = series.as_mut().and_then(TimeseriesWriter::take_failure) {
+                return Err(f.into());
+            }
+            return Err(e.into());
+        }
+    };
     let spectral = if args.spectral {
         drive.spectral()
     } else {
         None
     };
-    let json = drive.summary_json(&outcome, spectral.as_ref());
+    let mut json = drive.summary_json(&outcome, spectral.as_ref());
+    // An interrupted drive's files state what was simulated, beside what was planned.
+    drive.state_simulated(&mut json, &outcome);
     if let Some(rec) = recorder {
         rec.finish(&json)?;
     }
@@ -140,16 +173,19 @@ pub fn run(args: DriveArgs, cancel: &CancelToken) -> Result<()> {
         t.finish()?;
     }
     if let Some(path) = &args.summary_json {
-        output::write_atomic(path, serde_json::to_string_pretty(&json)?.as_bytes())?;
+        let text = serde_json::to_string_pretty(&json)?;
+        output::write_file(path, text.as_bytes(), true, Some(cancel))?;
     }
-    print!("{}", table(&drive, &outcome, spectral.as_ref()));
     if !outcome.completed() {
-        eprintln!(
+        crate::out::eprint(format!(
             "ridesim: drive stopped early at step {} of {} (t = {:.3} s); the outputs cover what was simulated",
             outcome.steps_done,
             drive.steps,
             outcome.steps_done as f64 * drive.settings.dt_s
-        );
+        ));
+    }
+    crate::out::print(table(&drive, &outcome, spectral.as_ref()))?;
+    if !outcome.completed() {
         return Err(Interrupted.into());
     }
     Ok(())
@@ -165,15 +201,26 @@ pub fn table(drive: &Drive, outcome: &DriveOutcome, spectral: Option<&DriveSumma
     let mut s = String::new();
     let c = &drive.case;
     let solver = drive.settings.solver_options();
+    let extent = if outcome.completed() {
+        format!("{:.0} m, {:.1} s", drive.length_m(), drive.duration_s())
+    } else {
+        let done_s = outcome.steps_done as f64 * drive.settings.dt_s;
+        format!(
+            "{:.0} m, {:.1} s simulated (interrupted; {:.0} m, {:.1} s planned)",
+            done_s * drive.speed_m_per_s,
+            done_s,
+            drive.length_m(),
+            drive.duration_s()
+        )
+    };
     let _ = writeln!(
         s,
-        "Drive: {} | road {} | {:.1} km/h | {:.0} m, {:.1} s | model {} | {} dt {} s | {} contact | seed {}",
+        "Drive: {} | road {} | {:.1} km/h | {} | model {} | {} dt {} s | {} contact | seed {}",
         c.scenario
             .map_or_else(|| c.name.clone(), |n| format!("scenario {n} ({})", c.name)),
         drive.road.label(),
         drive.speed_m_per_s * 3.6,
-        drive.length_m(),
-        drive.duration_s(),
+        extent,
         drive.model_name,
         solver.scheme.name(),
         solver.dt_s,

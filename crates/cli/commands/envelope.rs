@@ -3,7 +3,7 @@
 //! threshold, confirmed by drives at that speed. Parsing and rendering only: the search is
 //! `ridesim_sim::envelope`.
 
-use super::common::{SimOptions, parse_seed};
+use super::common::{SimOptions, parse_seed, refuse_duplicates};
 use crate::Interrupted;
 use anyhow::Result;
 use clap::{Args, ValueEnum};
@@ -32,7 +32,12 @@ pub enum EnvelopeFormat {
 #[derive(Args, Debug)]
 pub struct EnvelopeArgs {
     /// Paper scenarios (default all 12, unless only --tires sets are given).
-    #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_delimiter = ',',
+        allow_negative_numbers = true,
+        allow_hyphen_values = true
+    )]
     pub scenarios: Vec<i64>,
     /// Extra custom tire sets FRONT,REAR (repeatable; built-in names or tire JSON files).
     #[arg(long)]
@@ -62,7 +67,12 @@ pub struct EnvelopeArgs {
     #[arg(long, default_value_t = 2000.0, allow_negative_numbers = true)]
     pub confirm_length_m: f64,
     /// Road seeds of the confirmation drives (default 1,2,3).
-    #[arg(long, value_delimiter = ',')]
+    #[arg(
+        long,
+        value_delimiter = ',',
+        allow_negative_numbers = true,
+        allow_hyphen_values = true
+    )]
     pub seeds: Vec<String>,
     /// Model form: a built-in ladder rung (see `ridesim preset models`) or a rung JSON file.
     /// Default the headline rung, realistic.
@@ -92,6 +102,12 @@ pub fn cases_from_flags(
     tires: &[String],
     vehicle: Option<&Path>,
 ) -> Result<Vec<StudyCase>> {
+    refuse_duplicates(
+        "--scenarios",
+        scenarios,
+        |n| *n,
+        |n| format!("scenario {n}"),
+    )?;
     let base = load_vehicle(vehicle)?;
     let mut cases = Vec::new();
     if !scenarios.is_empty() || tires.is_empty() {
@@ -122,14 +138,21 @@ pub fn classes_from_flags(classes: &[String]) -> Result<Vec<Iso8608Class>> {
     if classes.is_empty() {
         return Ok(Iso8608Class::ALL[..5].to_vec());
     }
-    classes
+    let parsed: Vec<Iso8608Class> = classes
         .iter()
         .map(|c| {
             c.trim()
                 .parse::<Iso8608Class>()
                 .map_err(|e| anyhow::anyhow!("--classes: {e}"))
         })
-        .collect()
+        .collect::<Result<_>>()?;
+    refuse_duplicates(
+        "--classes",
+        &parsed,
+        |c| *c,
+        |c| format!("class {}", c.letter()),
+    )?;
+    Ok(parsed)
 }
 
 impl EnvelopeArgs {
@@ -142,7 +165,9 @@ impl EnvelopeArgs {
             EnvelopeOptions::default().confirm_seeds
         } else {
             let parse = |s: &String| parse_seed("--seeds: seed", s);
-            self.seeds.iter().map(parse).collect::<Result<_>>()?
+            let seeds: Vec<u64> = self.seeds.iter().map(parse).collect::<Result<_>>()?;
+            refuse_duplicates("--seeds", &seeds, |s| *s, |s| format!("seed {s}"))?;
+            seeds
         };
         Ok(EnvelopeOptions {
             threshold: self.threshold,
@@ -303,6 +328,10 @@ pub fn run(args: EnvelopeArgs, cancel: &CancelToken) -> Result<()> {
     let options = args.options()?;
     options.check()?;
     if let Some(p) = &args.plot {
+        let models = [args.model.clone()];
+        let inputs = super::common::input_files(args.vehicle.as_deref(), &args.tires, &[], &models);
+        super::common::check_outputs(&[p.as_path()], &inputs)?;
+        ridesim_sim::output::check_output_folder(p)?;
         ridesim_sim::plot::format_of(p)?;
     }
     let settings = args.sim.settings();
@@ -327,27 +356,29 @@ pub fn run(args: EnvelopeArgs, cancel: &CancelToken) -> Result<()> {
     bar.finish_and_clear();
     let env = match result {
         Err(SimError::Cancelled) => {
-            eprintln!("ridesim: envelope interrupted; nothing written");
+            crate::out::eprint("ridesim: envelope interrupted; nothing written");
             return Err(Interrupted.into());
         }
         r => r?,
     };
     if let Some(p) = &args.plot {
         ridesim_sim::plot::save(p, &envelope_plot(&env))?;
-        eprintln!("ridesim: wrote plot {}", p.display());
+        crate::out::eprint(format!("ridesim: wrote plot {}", p.display()));
     }
     match args.format {
-        EnvelopeFormat::Table => print!("{}", table(&env)),
-        EnvelopeFormat::Json => println!("{}", serde_json::to_string_pretty(&env)?),
+        EnvelopeFormat::Table => crate::out::print(table(&env))?,
+        EnvelopeFormat::Json => {
+            crate::out::print_data(format!("{}\n", serde_json::to_string_pretty(&env)?).as_bytes())?
+        }
     }
-    eprintln!(
+    crate::out::eprint(format!(
         "ridesim: {} cells ({} spectral solutions, {:.1} M time steps) in {:.1} s on {} thread(s)",
         env.cells.len(),
         env.spectral_evaluations,
         env.confirm_steps as f64 / 1e6,
         env.elapsed_s,
         env.threads
-    );
+    ));
     Ok(())
 }
 
@@ -365,7 +396,12 @@ mod tests {
     #[test]
     fn flag_defaults_are_the_library_defaults() {
         let cli = Cli::parse_from(["x"]);
-        assert_eq!(cli.args.options().unwrap(), EnvelopeOptions::default());
+        // The library's defaults, with the headline model form the command defaults to.
+        let want = EnvelopeOptions {
+            model: Some(ridesim_sim::find_model(ridesim_sim::ladder::HEADLINE_MODEL).unwrap()),
+            ..EnvelopeOptions::default()
+        };
+        assert_eq!(cli.args.options().unwrap(), want);
         assert_eq!(cases_from_flags(&[], &[], None).unwrap().len(), 12);
         assert_eq!(classes_from_flags(&[]).unwrap().len(), 5);
         let e = classes_from_flags(&["Q".into()]).unwrap_err();

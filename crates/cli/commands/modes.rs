@@ -25,7 +25,12 @@ pub enum OutputFormat {
 #[derive(Args, Debug)]
 pub struct ModesArgs {
     /// Paper scenario number(s) 1..=12 (repeat or comma-separate); default all 12.
-    #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_delimiter = ',',
+        allow_negative_numbers = true,
+        allow_hyphen_values = true
+    )]
     pub scenario: Vec<i64>,
     /// Vehicle JSON file (default: the paper's vehicle; see `ridesim preset vehicle`).
     #[arg(long)]
@@ -128,6 +133,13 @@ pub fn csv(results: &[CaseModes]) -> Result<Vec<u8>> {
 
 /// Runs the command.
 pub fn run(args: ModesArgs) -> Result<()> {
+    if let Some(path) = &args.heatmap {
+        let tires: Vec<String> = args.tires.iter().cloned().collect();
+        let inputs = super::common::input_files(args.vehicle.as_deref(), &tires, &[], &[]);
+        super::common::check_outputs(&[path.as_path()], &inputs)?;
+        ridesim_sim::output::check_output_folder(path)?;
+        ridesim_sim::plot::format_of(path)?;
+    }
     let cases = select_cases(
         &args.scenario,
         args.vehicle.as_deref(),
@@ -138,15 +150,13 @@ pub fn run(args: ModesArgs) -> Result<()> {
     let results = analyse(&cases, options)?;
     if let Some(path) = &args.heatmap {
         ridesim_sim::plot::save(path, &heatmap(&results, options.tire_damping))?;
-        eprintln!("ridesim: wrote heatmap {}", path.display());
+        crate::out::eprint(format!("ridesim: wrote heatmap {}", path.display()));
     }
     match args.format {
-        OutputFormat::Table => print!("{}", table(&results)),
-        OutputFormat::Json => println!("{}", serde_json::to_string_pretty(&results)?),
-        OutputFormat::Csv => {
-            use std::io::Write as _;
-            std::io::stdout().write_all(&csv(&results)?)?;
-        }
+        OutputFormat::Table => crate::out::print(table(&results)),
+        OutputFormat::Json => crate::out::print_data(
+            format!("{}\n", serde_json::to_string_pretty(&results)?).as_bytes(),
+        ),
+        OutputFormat::Csv => crate::out::print_data(&csv(&results)?),
     }
-    Ok(())
 }

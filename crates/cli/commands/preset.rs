@@ -32,6 +32,5 @@ pub fn run(args: PresetArgs) -> anyhow::Result<()> {
         Preset::Scenarios => PAPER_SCENARIOS_JSON,
         Preset::Models => ridesim_sim::ladder::MODELS_JSON,
     };
-    print!("{text}");
-    Ok(())
+    crate::out::print_data(text.as_bytes())
 }
