@@ -27,3 +27,5 @@ mod ladder;
 mod hostile_road;
 // `ridesim inspect` on hostile input: truncated, junk, huge lengths, sparse files, pipes.
 mod hostile_mcap;
+// Hostile input: bad numbers, duplicates, unsafe outputs, signals, closed stdout (issue 12).
+mod hostile_cli;
