@@ -38,6 +38,8 @@ fn safe_speeds_bracket_the_threshold() {
     let plot = dir.join("envelope.svg");
     let run = ridesim(&[
         "envelope",
+        "--model",
+        "paper",
         "--scenarios",
         "4,9",
         "--classes",
