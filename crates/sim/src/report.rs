@@ -33,18 +33,25 @@ pub fn write_report(
         std::fs::write(dir.join(name), bytes)
             .map_err(|e| SimError::io(format!("cannot write {}", dir.join(name).display()), e))
     };
-    let mut json = summary_json(study, sweep);
-    if let (Some(e), Value::Object(o)) = (envelope, &mut json) {
-        o.insert(
-            "envelope".into(),
-            serde_json::to_value(e).unwrap_or(Value::Null),
-        );
+    // Streamed to the file (no JSON tree of every run in memory).
+    {
+        let path = dir.join("summary.json");
+        let io = |e: std::io::Error| SimError::io(format!("cannot write {}", path.display()), e);
+        let file = std::fs::File::create(&path).map_err(io)?;
+        let mut w = std::io::BufWriter::new(file);
+        let doc = SummaryDoc {
+            settings: summary_settings(study, sweep),
+            runs: &sweep.runs,
+            aggregates: &sweep.aggregates,
+            robustness: robustness(study, sweep),
+            envelope,
+        };
+        serde_json::to_writer_pretty(&mut w, &doc).map_err(|e| SimError::Format {
+            what: path.display().to_string(),
+            message: e.to_string(),
+        })?;
+        std::io::Write::flush(&mut w).map_err(io)?;
     }
-    let text = serde_json::to_string_pretty(&json).map_err(|e| SimError::Format {
-        what: "summary.json".into(),
-        message: e.to_string(),
-    })?;
-    write("summary.json", text.as_bytes())?;
     write("summary.csv", &summary_csv(sweep)?)?;
     write(
         "report.md",
@@ -62,24 +69,36 @@ pub fn write_report(
     Ok(())
 }
 
-/// The `summary.json` document: settings, runs and aggregates.
-pub fn summary_json(study: &Study, sweep: &StudyResult) -> Value {
+/// The `summary.json` document: settings, every run, the aggregates, the robustness analysis
+/// and (if computed) the safe-speed envelope.
+#[derive(serde::Serialize)]
+pub struct SummaryDoc<'a> {
+    /// The study's settings ([`summary_settings`]).
+    pub settings: Value,
+    /// Every run.
+    pub runs: &'a [crate::study::RunRow],
+    /// The aggregates over seeds.
+    pub aggregates: &'a [AggRow],
+    /// The robustness analysis across the model ladder.
+    pub robustness: Option<crate::robustness::Robustness>,
+    /// The safe-speed envelope of the headline model.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub envelope: Option<&'a Envelope>,
+}
+
+/// The `settings` object of summary.json.
+pub fn summary_settings(study: &Study, sweep: &StudyResult) -> Value {
     let s = &study.settings;
     json!({
-        "settings": {
-            "models": study.models,
-            "headline_model": study.headline_model(),
-            "tire_sets": study.cases.iter().map(|c| json!({"set": c.label, "scenario": c.case.scenario, "front_tire": c.case.vehicle.tires.front.name, "rear_tire": c.case.vehicle.tires.rear.name})).collect::<Vec<_>>(),
-            "roads": study.roads.iter().map(|r| json!({"label": r.label, "spec": road_json(&r.source)})).collect::<Vec<_>>(),
-            "speeds_kmh": study.speeds_kmh, "seeds": study.seeds, "length_m": study.length_m,
-            "integrator": s.scheme.name(), "dt_s": s.dt_s,
-            "contact": s.contact.name(), "settling_s": s.settle_s,
-            "tire_damping": s.model.tire_damping,
-            "elapsed_s": sweep.elapsed_s, "threads": sweep.threads,
-        },
-        "runs": sweep.runs,
-        "aggregates": sweep.aggregates,
-        "robustness": robustness(study, sweep),
+        "models": study.models,
+        "headline_model": study.headline_model(),
+        "tire_sets": study.cases.iter().map(|c| json!({"set": c.label, "scenario": c.case.scenario, "front_tire": c.case.vehicle.tires.front.name, "rear_tire": c.case.vehicle.tires.rear.name})).collect::<Vec<_>>(),
+        "roads": study.roads.iter().map(|r| json!({"label": r.label, "spec": road_json(&r.source)})).collect::<Vec<_>>(),
+        "speeds_kmh": study.speeds_kmh, "seeds": study.seeds, "length_m": study.length_m,
+        "integrator": s.scheme.name(), "dt_s": s.dt_s,
+        "contact": s.contact.name(), "settling_s": s.settle_s,
+        "tire_damping": s.model.tire_damping,
+        "elapsed_s": sweep.elapsed_s, "threads": sweep.threads,
     })
 }
 

@@ -18,11 +18,13 @@ use ridesim_solver::DriveSummary;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
 use std::time::Instant;
 
-/// Largest number of runs one study accepts (each run's plan is resolved before any work).
-pub const MAX_RUNS: usize = 1_000_000;
+/// Largest number of runs one study accepts. A run's results take about 7.5 kB of memory
+/// (measured: a 3600-run study peaks at 32 MB resident) and 4.5 kB in summary.json, so the
+/// largest study needs about 0.8 GB of memory and writes about 0.45 GB of JSON; larger sweeps
+/// are split into studies.
+pub const MAX_RUNS: usize = 100_000;
 
 /// A tire set of a study: a label (`S1`..`S12` for the paper's scenarios, `C1`.. for custom
 /// sets) and the case.
@@ -200,64 +202,92 @@ impl Study {
         Ok(())
     }
 
-    /// Resolves every run (in case, road, speed, seed order), so bad input fails before any work.
-    ///
-    /// # Errors
-    /// As [`Study::check`] and [`Drive::new`].
-    pub fn plan(&self) -> SimResult<Vec<StudyRun>> {
-        self.check()?;
-        let mut jobs = Vec::with_capacity(self.run_count());
-        for (mi, rung) in self.models.iter().enumerate() {
-            for (ci, c) in self.cases.iter().enumerate() {
-                for (ri, road) in self.roads.iter().enumerate() {
-                    for (si, &speed) in self.speeds_kmh.iter().enumerate() {
-                        let seeds: Vec<Option<u64>> = if road.source.has_seed() {
-                            self.seeds.iter().map(|&s| Some(s)).collect()
-                        } else {
-                            vec![None]
-                        };
-                        for seed in seeds {
-                            let (source, length) = match (&road.source, seed) {
-                                (RoadSource::Generator { spec, fixed_length }, Some(seed)) => {
-                                    let mut spec = spec.clone();
-                                    spec.seed = seed;
-                                    let length = if *fixed_length {
-                                        DriveLength::Default
-                                    } else {
-                                        DriveLength::Meters(self.length_m)
-                                    };
-                                    (
-                                        RoadSource::Generator {
-                                            spec,
-                                            fixed_length: *fixed_length,
-                                        },
-                                        length,
-                                    )
-                                }
-                                (source, _) => (source.clone(), DriveLength::Default),
-                            };
-                            let drive = Drive::with_model(
-                                c.case.clone(),
-                                source,
+    /// Every run's indices, in output order (model, case, road, speed, seed).
+    pub fn slots(&self) -> Vec<StudySlot> {
+        let mut v = Vec::with_capacity(self.run_count());
+        for model in 0..self.models.len() {
+            for case in 0..self.cases.len() {
+                for (road, r) in self.roads.iter().enumerate() {
+                    for speed in 0..self.speeds_kmh.len() {
+                        if r.source.has_seed() {
+                            v.extend(self.seeds.iter().map(|&s| StudySlot {
+                                model,
+                                case,
+                                road,
                                 speed,
-                                length,
-                                &self.settings,
-                                rung,
-                            )?;
-                            jobs.push(StudyRun {
-                                model: mi,
-                                case: ci,
-                                road: ri,
-                                speed: si,
-                                seed,
-                                drive,
+                                seed: Some(s),
+                            }));
+                        } else {
+                            v.push(StudySlot {
+                                model,
+                                case,
+                                road,
+                                speed,
+                                seed: None,
                             });
                         }
                     }
                 }
             }
         }
-        Ok(jobs)
+        v
+    }
+
+    /// The drive of one run.
+    ///
+    /// # Errors
+    /// As [`Drive::with_model`].
+    pub fn drive(&self, slot: &StudySlot) -> SimResult<Drive> {
+        let road = &self.roads[slot.road];
+        let (source, length) = match (&road.source, slot.seed) {
+            (RoadSource::Generator { spec, fixed_length }, Some(seed)) => {
+                let mut spec = spec.clone();
+                spec.seed = seed;
+                let length = if *fixed_length {
+                    DriveLength::Default
+                } else {
+                    DriveLength::Meters(self.length_m)
+                };
+                (
+                    RoadSource::Generator {
+                        spec,
+                        fixed_length: *fixed_length,
+                    },
+                    length,
+                )
+            }
+            (source, _) => (source.clone(), DriveLength::Default),
+        };
+        Drive::with_model(
+            self.cases[slot.case].case.clone(),
+            source,
+            self.speeds_kmh[slot.speed],
+            length,
+            &self.settings,
+            &self.models[slot.model],
+        )
+    }
+
+    /// Resolves every run (in model, case, road, speed, seed order), holding every drive in
+    /// memory: for inspection of small studies ([`Study::run`] resolves drives one at a time).
+    ///
+    /// # Errors
+    /// As [`Study::check`] and [`Drive::new`].
+    pub fn plan(&self) -> SimResult<Vec<StudyRun>> {
+        self.check()?;
+        self.slots()
+            .into_iter()
+            .map(|slot| {
+                Ok(StudyRun {
+                    model: slot.model,
+                    case: slot.case,
+                    road: slot.road,
+                    speed: slot.speed,
+                    seed: slot.seed,
+                    drive: self.drive(&slot)?,
+                })
+            })
+            .collect()
     }
 
     /// The ISO 8608 class presets among the study's roads (generators of free length with a
@@ -317,91 +347,88 @@ impl Study {
             .map_or(HEADLINE_MODEL, |m| m.name.as_str())
     }
 
-    /// Runs the study.
+    /// Runs the study. Every run is resolved (and so every parameter checked) before any
+    /// integration; memory stays bounded by the runs' results: a drive is built when its run
+    /// starts, and each road realisation lives while the runs that share it (every tire set,
+    /// speed and model form on that road and seed: common random numbers) are driven.
     ///
     /// # Errors
-    /// As [`Study::plan`]; a failed run; [`SimError::Cancelled`] when `options.cancel` is
-    /// cancelled.
+    /// As [`Study::check`] and [`Drive::new`]; a failed run; [`SimError::Cancelled`] when
+    /// `options.cancel` is cancelled.
     pub fn run(&self, options: &StudyOptions) -> SimResult<StudyResult> {
         let start = Instant::now();
-        let jobs = self.plan()?;
+        self.check()?;
         let cancelled = || options.cancel.is_some_and(CancelToken::is_cancelled);
-        // Common random numbers: one profile per distinct road, shared by every tire set and speed.
-        #[derive(PartialEq)]
-        enum Key {
-            Spec(RoadSpec),
-            Road(usize),
+        let slots = self.slots();
+        // One template per (model, case, road, speed): resolved with the first seed (the seed
+        // does not change what is valid) and its spectral expectation (independent of the seed).
+        let mut template_of = Vec::with_capacity(slots.len());
+        let mut templates: Vec<usize> = Vec::new();
+        for (i, s) in slots.iter().enumerate() {
+            let first = templates.last().map(|&t| &slots[t]);
+            if first.is_none_or(|f| {
+                (f.model, f.case, f.road, f.speed) != (s.model, s.case, s.road, s.speed)
+            }) {
+                templates.push(i);
+            }
+            template_of.push(templates.len() - 1);
         }
-        let mut profiles: Vec<(Key, Arc<TwoTrackProfile>, String)> = Vec::new();
-        let mut job_profile = Vec::with_capacity(jobs.len());
-        for j in &jobs {
-            let key = match j.drive.road.spec() {
-                Some(s) => Key::Spec(s.clone()),
-                None => Key::Road(j.road),
-            };
-            let idx = match profiles.iter().position(|(k, _, _)| *k == key) {
-                Some(i) => i,
-                None => {
-                    if cancelled() {
-                        return Err(SimError::Cancelled);
-                    }
-                    let p = j.drive.profile()?;
-                    let digest = fnv1a(&p);
-                    profiles.push((key, p, digest));
-                    profiles.len() - 1
-                }
-            };
-            job_profile.push(idx);
-        }
-        // The spectral expectation does not depend on the seed: one per (tire set, road, speed).
-        // `first_job[k]` is the first job of spectral key k, the one that computes it.
-        let mut spectral_keys: Vec<(usize, usize, usize, usize)> = Vec::new();
-        let mut first_job = Vec::new();
-        let mut job_spectral = Vec::with_capacity(jobs.len());
-        for (i, j) in jobs.iter().enumerate() {
-            let key = (j.model, j.case, j.road, j.speed);
-            let idx = spectral_keys
-                .iter()
-                .position(|k| *k == key)
-                .unwrap_or_else(|| {
-                    spectral_keys.push(key);
-                    first_job.push(i);
-                    spectral_keys.len() - 1
-                });
-            job_spectral.push(idx);
-        }
-        let spectral: Vec<Option<DriveSummary>> = if options.serial {
-            first_job
-                .iter()
-                .map(|&i| jobs[i].drive.spectral())
-                .collect()
-        } else {
-            first_job
-                .par_iter()
-                .map(|&i| jobs[i].drive.spectral())
-                .collect()
-        };
-        let done = std::sync::atomic::AtomicUsize::new(0);
-        let total = jobs.len();
-        let run_one = |i: usize| -> SimResult<RunRow> {
+        let resolve = |&i: &usize| -> SimResult<(Option<DriveSummary>, Option<RoadSpec>)> {
             if cancelled() {
                 return Err(SimError::Cancelled);
             }
-            let j = &jobs[i];
-            let (_, profile, digest) = &profiles[job_profile[i]];
-            let case = &self.cases[j.case];
-            let road = &self.roads[j.road].label;
-            let speed_kmh = self.speeds_kmh[j.speed];
-            let model = &self.models[j.model].name;
+            let d = self.drive(&slots[i])?;
+            Ok((d.spectral(), d.road.spec().cloned()))
+        };
+        let resolved: Vec<(Option<DriveSummary>, Option<RoadSpec>)> = if options.serial {
+            templates.iter().map(resolve).collect::<SimResult<_>>()?
+        } else {
+            templates
+                .par_iter()
+                .map(resolve)
+                .collect::<SimResult<_>>()?
+        };
+        // Runs grouped by the road realisation they drive, in order of first appearance.
+        let mut group_of_key: std::collections::HashMap<String, usize> =
+            std::collections::HashMap::new();
+        let mut groups: Vec<Vec<usize>> = Vec::new();
+        for (i, s) in slots.iter().enumerate() {
+            let key = match &resolved[template_of[i]].1 {
+                Some(spec) => {
+                    let mut spec = spec.clone();
+                    if let Some(seed) = s.seed {
+                        spec.seed = seed;
+                    }
+                    serde_json::to_string(&spec).unwrap_or_default()
+                }
+                None => format!("road {}", s.road),
+            };
+            let g = *group_of_key.entry(key).or_insert_with(|| {
+                groups.push(Vec::new());
+                groups.len() - 1
+            });
+            groups[g].push(i);
+        }
+        let done = std::sync::atomic::AtomicUsize::new(0);
+        let total = slots.len();
+        let run_one = |i: usize, profile: &TwoTrackProfile, digest: &str| -> SimResult<RunRow> {
+            if cancelled() {
+                return Err(SimError::Cancelled);
+            }
+            let slot = &slots[i];
+            let drive = self.drive(slot)?;
+            let case = &self.cases[slot.case];
+            let road = &self.roads[slot.road].label;
+            let speed_kmh = self.speeds_kmh[slot.speed];
+            let model = &self.models[slot.model].name;
             let outcome = match options.record_dir {
-                None => j.drive.run(profile, &mut NoObserver, options.cancel)?,
+                None => drive.run(profile, &mut NoObserver, options.cancel)?,
                 Some(dir) => {
                     let rec = RecordingOptions {
-                        path: record_path(dir, model, &case.label, road, speed_kmh, j.seed),
+                        path: record_path(dir, model, &case.label, road, speed_kmh, slot.seed),
                         ..Default::default()
                     };
-                    j.drive
-                        .run_recorded(profile, &rec, &mut NoObserver, options.cancel)?
+                    drive.run_recorded(profile, &rec, &mut NoObserver, options.cancel)?
                 }
             };
             if !outcome.completed() {
@@ -411,7 +438,7 @@ impl Study {
             if let Some(f) = options.on_run {
                 f(n, total);
             }
-            let spectral = spectral[job_spectral[i]].clone();
+            let spectral = resolved[template_of[i]].0.clone();
             let flags = run_flags(&outcome.summary, spectral.as_ref());
             Ok(RunRow {
                 model: model.clone(),
@@ -422,26 +449,42 @@ impl Study {
                 rear_tire: case.case.vehicle.tires.rear.name.clone(),
                 road: road.clone(),
                 speed_kmh,
-                seed: j.seed,
-                road_digest: digest.clone(),
+                seed: slot.seed,
+                road_digest: digest.to_string(),
                 simulated: outcome.summary,
                 spectral,
                 flags,
             })
+        };
+        let run_group = |g: &Vec<usize>| -> SimResult<Vec<(usize, RunRow)>> {
+            if cancelled() {
+                return Err(SimError::Cancelled);
+            }
+            let profile = self.drive(&slots[g[0]])?.profile()?;
+            let digest = fnv1a(&profile);
+            if options.serial {
+                g.iter()
+                    .map(|&i| Ok((i, run_one(i, &profile, &digest)?)))
+                    .collect()
+            } else {
+                g.par_iter()
+                    .map(|&i| Ok((i, run_one(i, &profile, &digest)?)))
+                    .collect()
+            }
         };
         let threads = if options.serial {
             1
         } else {
             rayon::current_num_threads()
         };
-        let runs: Vec<RunRow> = if options.serial {
-            (0..jobs.len()).map(run_one).collect::<SimResult<_>>()?
+        let per_group: Vec<Vec<(usize, RunRow)>> = if options.serial {
+            groups.iter().map(run_group).collect::<SimResult<_>>()?
         } else {
-            (0..jobs.len())
-                .into_par_iter()
-                .map(run_one)
-                .collect::<SimResult<_>>()?
+            groups.par_iter().map(run_group).collect::<SimResult<_>>()?
         };
+        let mut indexed: Vec<(usize, RunRow)> = per_group.into_iter().flatten().collect();
+        indexed.sort_by_key(|(i, _)| *i);
+        let runs: Vec<RunRow> = indexed.into_iter().map(|(_, r)| r).collect();
         let aggregates = aggregate(&runs);
         Ok(StudyResult {
             runs,
@@ -450,6 +493,21 @@ impl Study {
             threads,
         })
     }
+}
+
+/// The indices of one run of a study.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct StudySlot {
+    /// Index into [`Study::models`].
+    pub model: usize,
+    /// Index into [`Study::cases`].
+    pub case: usize,
+    /// Index into [`Study::roads`].
+    pub road: usize,
+    /// Index into [`Study::speeds_kmh`].
+    pub speed: usize,
+    /// The seed (`None` for a profile road).
+    pub seed: Option<u64>,
 }
 
 /// How to run a study.
@@ -856,6 +914,17 @@ mod tests {
         assert!(run_flags(&sim, None).is_empty());
         sim.wheels.get_mut("rl").unwrap().lift_off_fraction = 0.015;
         assert_eq!(run_flags(&sim, None), ["airborne"]);
+    }
+
+    #[test]
+    fn a_study_beyond_the_run_limit_is_refused() {
+        let mut s = small();
+        s.cases.truncate(1);
+        s.speeds_kmh = vec![50.0];
+        s.seeds = (0..=MAX_RUNS as u64).collect();
+        assert_eq!(s.run_count(), MAX_RUNS + 1);
+        let e = s.run(&StudyOptions::default()).unwrap_err().to_string();
+        assert!(e.contains("more than the 100000"), "{e}");
     }
 
     #[test]
