@@ -432,3 +432,34 @@ fn generate_defaults_to_class_c_and_survives_a_closed_stdout() {
         "{stderr}"
     );
 }
+
+#[test]
+fn an_output_is_never_one_of_the_inputs() {
+    let dir = crate::util::scratch("hostile_road_output_is_input");
+    let csv = dir.join("p.csv");
+    let spec = dir.join("spec.json");
+    std::fs::copy(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("roads/iso8608-c.json"),
+        &spec,
+    )
+    .unwrap();
+    let run = crate::util::ridesim(&["road", "generate", "--length-m", "300", "--out", &s(&csv)]);
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    let before = snapshot(&dir);
+    refuse(
+        &dir,
+        &args(&["road", "analyze", &s(&csv), "--psd-out", &s(&csv)]),
+        &["is the input", "p.csv"],
+    );
+    refuse(
+        &dir,
+        &args(&["road", "analyze", &s(&csv), "--plot", &s(&csv)]),
+        &["is the input"],
+    );
+    refuse(
+        &dir,
+        &args(&["road", "generate", "--road", &s(&spec), "--out", &s(&spec)]),
+        &["is the input", "spec.json"],
+    );
+    assert_eq!(before, snapshot(&dir), "nothing changed");
+}

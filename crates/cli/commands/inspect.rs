@@ -129,7 +129,7 @@ pub fn run(args: InspectArgs) -> Result<()> {
     } else {
         check_file(path).map_err(|e| anyhow!("{e}"))?
     };
-    print!("{}", render(path, &check, args.metadata));
+    crate::out::print(render(path, &check, args.metadata))?;
     if !check.is_ok() {
         bail!(
             "{}: {} check(s) failed, first: {}",

@@ -187,6 +187,9 @@ pub fn describe(spec: &RoadSpec) -> String {
 fn run_generate(args: GenerateArgs) -> Result<()> {
     // Without --road, --class or --gd-n0-m3 the road is class C (RoadOptions::source); the
     // status line says so.
+    if let Some(input) = &args.road.road {
+        ridesim_sim::output::ensure_not_input(&args.out, std::slice::from_ref(input))?;
+    }
     let defaulted = !args.road.names_a_road();
     let format = format_of(&args.out, args.format)?;
     let track_m = track_or_default(args.track_m)?;
@@ -257,6 +260,10 @@ fn run_generate(args: GenerateArgs) -> Result<()> {
 }
 
 fn run_analyze(args: AnalyzeArgs) -> Result<()> {
+    // An output must never be the profile it analyses.
+    for out in [&args.plot, &args.psd_out].into_iter().flatten() {
+        ridesim_sim::output::ensure_not_input(out, std::slice::from_ref(&args.file))?;
+    }
     let track_m = track_or_default(args.track_m)?;
     let model: CoherenceModel = args.coherence.parse()?;
     let what = format!("profile {}", shown(&args.file));
@@ -283,11 +290,11 @@ fn run_analyze(args: AnalyzeArgs) -> Result<()> {
     if let Some(path) = &args.plot {
         let fig = PsdFigure::new(&a, &args.file.display().to_string());
         ridesim_sim::plot::save(path, &fig)?;
-        eprintln!("ridesim: wrote PSD plot {}", shown(path));
+        crate::out::eprint(format!("ridesim: wrote PSD plot {}", shown(path)));
     }
     if let Some(path) = &args.psd_out {
         write_atomic(path, &psd_csv(&a)?)?;
-        eprintln!("ridesim: wrote PSD table {}", shown(path));
+        crate::out::eprint(format!("ridesim: wrote PSD table {}", shown(path)));
     }
     match args.format {
         AnalyzeFormat::Table => emit(&table(&a, &args, model, track_m, &profile))?,
