@@ -29,3 +29,5 @@ mod hostile_road;
 mod hostile_mcap;
 // Hostile input: bad numbers, duplicates, unsafe outputs, signals, closed stdout (issue 12).
 mod hostile_cli;
+// Seeded mutation fuzz of vehicle, tire and model-rung JSON (no panic, physical results).
+mod json_mutations;

@@ -230,6 +230,23 @@ impl Drive {
             ));
         }
         let dt = positive("dt_s", settings.dt_s, "s")?;
+        if let Scheme::Newmark { gamma, beta } = settings.scheme {
+            // The family used in practice: γ = 1/2 is second order and undamped, γ > 1/2 damps
+            // numerically, γ < 1/2 is unstable; β beyond 1 (or γ beyond 1) distorts the response
+            // beyond any use (a β of 1e300 freezes the wheels and passes the road straight on).
+            if !(gamma.is_finite() && (0.5..=1.0).contains(&gamma)) {
+                return Err(SimError::invalid(
+                    "newmark_gamma",
+                    format!("must be in [0.5, 1], got {}", ridesim_model::readable(gamma)),
+                ));
+            }
+            if !(beta.is_finite() && beta > 0.0 && beta <= 1.0) {
+                return Err(SimError::invalid(
+                    "newmark_beta",
+                    format!("must be in (0, 1], got {}", ridesim_model::readable(beta)),
+                ));
+            }
+        }
         let settle_s = settings.settle_s;
         if !(settle_s.is_finite() && settle_s >= 0.0) {
             return Err(SimError::invalid(
@@ -659,6 +676,31 @@ mod tests {
         )
         .unwrap_err();
         assert!(e.to_string().contains("dx_m = 0.05 m"), "{e}");
+    }
+
+    #[test]
+    fn newmark_parameters_outside_the_useful_family_are_refused() {
+        for (gamma, beta, needle) in [
+            (0.5, 1e300, "newmark_beta must be in (0, 1], got 1e300"),
+            (0.5, 0.0, "newmark_beta"),
+            (1e10, 0.25, "newmark_gamma must be in [0.5, 1], got 1e10"),
+            (f64::NAN, 0.25, "newmark_gamma"),
+        ] {
+            let s = DriveSettings {
+                scheme: Scheme::Newmark { gamma, beta },
+                ..Default::default()
+            };
+            let e = Drive::new(
+                Case::paper_scenario(1).unwrap(),
+                RoadSource::class(Iso8608Class::C),
+                72.0,
+                DriveLength::Meters(300.0),
+                &s,
+            )
+            .unwrap_err()
+            .to_string();
+            assert!(e.contains(needle), "{e}");
+        }
     }
 
     #[test]
