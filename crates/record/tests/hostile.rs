@@ -109,11 +109,7 @@ fn junk_after_the_closing_magic_is_an_error() {
             junk.len(),
             bytes.len()
         );
-        assert!(
-            c.errors.contains(&needle),
-            "{needle}: {:?}",
-            c.errors
-        );
+        assert!(c.errors.contains(&needle), "{needle}: {:?}", c.errors);
         assert_eq!(c.errors.len(), 1, "{:?}", c.errors);
     }
     // A second copy of the whole file after the first one.

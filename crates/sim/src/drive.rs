@@ -237,7 +237,10 @@ impl Drive {
             if !(gamma.is_finite() && (0.5..=1.0).contains(&gamma)) {
                 return Err(SimError::invalid(
                     "newmark_gamma",
-                    format!("must be in [0.5, 1], got {}", ridesim_model::readable(gamma)),
+                    format!(
+                        "must be in [0.5, 1], got {}",
+                        ridesim_model::readable(gamma)
+                    ),
                 ));
             }
             if !(beta.is_finite() && beta > 0.0 && beta <= 1.0) {
