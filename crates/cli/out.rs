@@ -1,12 +1,12 @@
 //! Every write of the command line to its standard streams goes through here, so that a closed
 //! or full stdout is an error like any other instead of a panic:
 //!
-//! - [`print`] (readable text: control characters from user-supplied names are escaped) and
+//! - [`print()`] (readable text: control characters from user-supplied names are escaped) and
 //!   [`print_data`] (JSON, CSV: written as they are) return an error. A reader that has gone
 //!   (`ridesim modes | head -1`: EPIPE) gives [`StdoutClosed`], which `main` turns into a quiet
 //!   exit with 141 (128 + SIGPIPE, what a shell reports for a program killed by the broken
 //!   pipe); any other failure (`> /dev/full`: ENOSPC) is a one-line error with exit 1.
-//! - [`eprint`] writes a message line to stderr and never fails (a closed stderr is ignored).
+//! - [`eprint()`] writes a message line to stderr and never fails (a closed stderr is ignored).
 
 use ridesim_sim::output::escape_control;
 use std::io::{self, Write};
