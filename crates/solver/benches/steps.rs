@@ -1,14 +1,23 @@
 //! Steps per second of the integrators (7-DOF, dt = 1 ms) with the drive statistics observer,
-//! on a synthetic road input (no road generation): `cargo bench -p ridesim-solver`.
+//! on precomputed road inputs (no road generation in the timed loop):
+//! `cargo bench -p ridesim-solver --bench steps`.
+//!
+//! Two inputs: a smooth synthetic one (sines; the integrator is told its road rate is
+//! continuous, `with_road_nodes(false)`, so this is the plain scheme) and, `_profile`, the point
+//! interpolant of a class C profile at 72 km/h (v·dt = 0.4 Δx: the road rate jumps at the
+//! profile's nodes, which the tire-damped wheels pass in 40 % of the steps and which the
+//! integrator and the statistics resolve inside the step).
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use ridesim_model::{Corners, Model, ModelOptions, WheelInput, paper_vehicle};
+use ridesim_road::{Iso8608Class, RoadSpec, WheelInputs, generate};
 use ridesim_solver::{Contact, DriveStatistics, InitialState, Integrator, Scheme, SolverOptions};
 use std::hint::black_box;
 
 const STEPS: u64 = 100_000;
+const SPEED_M_PER_S: f64 = 20.0;
 
-fn input(k: u64) -> Corners<WheelInput> {
+fn sine(k: u64) -> Corners<WheelInput> {
     let t = k as f64 * 1e-3;
     Corners::from_fn(|w| {
         let p = w.index() as f64;
@@ -19,38 +28,59 @@ fn input(k: u64) -> Corners<WheelInput> {
     })
 }
 
+fn profile_inputs(model: &Model) -> Vec<Corners<WheelInput>> {
+    let mut spec = RoadSpec::class_preset(Iso8608Class::C);
+    spec.length_m = SPEED_M_PER_S * 1e-3 * STEPS as f64 + model.wheelbase_m() + 1.0;
+    let profile = generate(&spec, 1.535).unwrap();
+    WheelInputs::new(
+        &profile,
+        model.wheelbase_m(),
+        SPEED_M_PER_S,
+        1e-3,
+        STEPS,
+        0.0,
+    )
+    .unwrap()
+    .collect()
+}
+
 fn bench(c: &mut Criterion) {
     let model = Model::new(&paper_vehicle(), ModelOptions::default()).unwrap();
-    let road: Vec<Corners<WheelInput>> = (0..=STEPS).map(input).collect();
+    let sines: Vec<Corners<WheelInput>> = (0..=STEPS).map(sine).collect();
+    let profile = profile_inputs(&model);
     let mut g = c.benchmark_group("integrator");
     g.throughput(Throughput::Elements(STEPS));
-    for (name, scheme) in [
-        ("newmark", Scheme::newmark_average_acceleration()),
-        ("rk4", Scheme::Rk4),
-    ] {
-        for contact in [Contact::Linear, Contact::Unilateral] {
-            let opts = SolverOptions {
-                scheme,
-                dt_s: 1e-3,
-                contact,
-            };
-            g.bench_function(format!("{name}_{}", contact.name()), |b| {
-                b.iter(|| {
-                    let mut integ = Integrator::new(&model, opts).unwrap();
-                    let mut stats = DriveStatistics::new(1e-3, 0.0, model.static_tire_load_n);
-                    let mut inputs = road.iter().copied();
-                    integ
-                        .run(
-                            &mut inputs,
-                            STEPS,
-                            InitialState::StaticOnRoad,
-                            20.0,
-                            &mut stats,
-                        )
-                        .unwrap();
-                    black_box(stats.summary())
-                })
-            });
+    for (suffix, road, road_nodes) in [("", &sines, false), ("_profile", &profile, true)] {
+        for (name, scheme) in [
+            ("newmark", Scheme::newmark_average_acceleration()),
+            ("rk4", Scheme::Rk4),
+        ] {
+            for contact in [Contact::Linear, Contact::Unilateral] {
+                let opts = SolverOptions {
+                    scheme,
+                    dt_s: 1e-3,
+                    contact,
+                };
+                g.bench_function(format!("{name}_{}{suffix}", contact.name()), |b| {
+                    b.iter(|| {
+                        let mut integ = Integrator::new(&model, opts)
+                            .unwrap()
+                            .with_road_nodes(road_nodes);
+                        let mut stats = DriveStatistics::new(1e-3, 0.0, model.static_tire_load_n);
+                        let mut inputs = road.iter().copied();
+                        integ
+                            .run(
+                                &mut inputs,
+                                STEPS,
+                                InitialState::StaticOnRoad,
+                                SPEED_M_PER_S,
+                                &mut stats,
+                            )
+                            .unwrap();
+                        black_box(stats.summary())
+                    })
+                });
+            }
         }
     }
     g.finish();

@@ -10,6 +10,25 @@
 //! consistent (the system is piecewise linear, so this converges in one or two passes). The
 //! effective matrices of each of the 16 patterns are built once, on first use. RK4 evaluates the
 //! max(0, ·) law directly in every stage.
+//!
+//! **Road nodes.** Under a point contact the road input is the linear interpolant of the
+//! profile: the height y is continuous, its rate ẏ = v·slope is piecewise constant and jumps
+//! where the wheel passes a node of the profile, generally inside a step, and the tire damper
+//! passes the jump straight into the tire load. A change of ẏ between the two ends of a step is
+//! therefore taken as a node, at the time θ·h where the tangents of the height at the two ends
+//! meet (exact for the interpolant), and
+//! - Newmark weighs the road-rate force c_t ẏ by its exact step mean c_t·Δy/h instead of the
+//!   scheme's end-point weights (the trapezoid puts the jump at mid-step: an O(h) error per node
+//!   whose mean over the nodes depends on how v·h lines up with the grid, so that it does not
+//!   vanish as h shrinks at a fixed v·h/Δx); RK4's mid-step inputs give the exact step means of
+//!   the height and the rate under Simpson's weights;
+//! - the sample reports the jump of the tire load and when it happened
+//!   ([`WheelState::load_jump_n`], [`WheelState::load_jump_at`]), so that the statistics
+//!   integrate the squared load over the step instead of sampling its ends.
+//!
+//! Wheels without tire damping or with a footprint (the averaged road's rate is continuous),
+//! every wheel after [`Integrator::with_road_nodes`]`(false)`, and steps in which ẏ did not
+//! change are integrated by the plain scheme, bit for bit as without the node handling.
 
 use crate::error::{SolverError, SolverResult};
 use crate::sample::{BodyState, Flow, Observer, StepSample, WheelState};
@@ -162,10 +181,54 @@ pub struct Integrator<'m> {
     kt: Vec4,
     ct: Vec4,
     static_load: Vec4,
+    /// Wheels (bit i = `Wheel::index`) whose road-rate changes are road nodes: the tire-damped
+    /// point contacts, none after `with_road_nodes(false)`.
+    node_wheels: usize,
     patterns: [Option<Box<Pattern>>; 16],
 }
 
 const ALL_IN_CONTACT: usize = 0b1111;
+
+/// 1.0 on the wheels of a mask (bit i = wheel i), 0.0 on the others.
+#[inline]
+fn lanes(mask: usize) -> Vec4 {
+    const LANES: [[f64; 4]; 16] = {
+        let mut t = [[0.0; 4]; 16];
+        let mut m = 0;
+        while m < 16 {
+            let mut i = 0;
+            while i < 4 {
+                if m & (1 << i) != 0 {
+                    t[m][i] = 1.0;
+                }
+                i += 1;
+            }
+            m += 1;
+        }
+        t
+    };
+    Vec4::from(LANES[mask & 15])
+}
+
+/// The wheels whose road rate jumps at the profile's nodes and enters the tire load: a point
+/// contact and tire damping.
+fn node_wheels(model: &Model, ct: &Vec4) -> usize {
+    Wheel::ALL
+        .iter()
+        .filter(|w| ct[w.index()] > 0.0 && model.footprint_length_m[**w] == 0.0)
+        .fold(0, |m, w| m | (1 << w.index()))
+}
+
+/// The road nodes of a step: the wheels that passed one (bit i = wheel i) and, per wheel (0 for
+/// the others), when (θ, fraction of the step), the jump Δẏ of the road rate and that of the
+/// tire load c_t·Δẏ (linear law); and the tire loads at the start of the step.
+struct StepNodes {
+    nodes: usize,
+    at: Vec4,
+    rate_jump: Vec4,
+    jump: Vec4,
+    loads: Vec4,
+}
 
 fn wheel_row(w: Wheel) -> usize {
     w.dof().index()
@@ -198,6 +261,7 @@ impl<'m> Integrator<'m> {
             kt,
             ct,
             static_load,
+            node_wheels: node_wheels(model, &ct),
             patterns: Default::default(),
         };
         match options.scheme {
@@ -261,6 +325,26 @@ impl<'m> Integrator<'m> {
         a.fixed_view_mut::<7, 7>(7, 0).copy_from(&(-minv * k));
         a.fixed_view_mut::<7, 7>(7, 7).copy_from(&(-minv * c));
         a
+    }
+
+    /// Whether a change of the road rate within a step is taken as a node of the road profile
+    /// (see the module documentation). The default, `true`, is right for the inputs of
+    /// `ridesim_road` (it applies to the tire-damped point contacts only); a caller feeding
+    /// its own smooth input, whose rate changes at every step, passes `false` for the plain
+    /// scheme on the step-end inputs.
+    pub fn with_road_nodes(mut self, on: bool) -> Self {
+        self.node_wheels = if on {
+            node_wheels(self.model, &self.ct)
+        } else {
+            0
+        };
+        self
+    }
+
+    /// Whether any wheel's road-rate changes are taken as road nodes (tire-damped point
+    /// contacts, unless turned off by [`Integrator::with_road_nodes`]).
+    pub fn road_nodes(&self) -> bool {
+        self.node_wheels != 0
     }
 
     /// The largest stable RK4 step over every contact pattern, and the eigenvalue magnitude
@@ -337,6 +421,74 @@ impl<'m> Integrator<'m> {
             let r = wheel_row(Wheel::ALL[i]);
             self.static_load[i] + self.kt[i] * (y[i] - q[r]) + self.ct[i] * (yd[i] - v[r])
         })
+    }
+
+    /// The wheels (bit i) that passed a road node in the step: those in `node_wheels` whose
+    /// road rate changed.
+    #[inline]
+    fn node_mask(&self, yd: &Vec4, yd1: &Vec4) -> usize {
+        let changed = (yd1[0] != yd[0]) as usize
+            | ((yd1[1] != yd[1]) as usize) << 1
+            | ((yd1[2] != yd[2]) as usize) << 2
+            | ((yd1[3] != yd[3]) as usize) << 3;
+        changed & self.node_wheels
+    }
+
+    /// `x` on the wheels in contact in pattern `p`, 0 on the others.
+    #[inline]
+    fn in_contact(p: usize, x: Vec4) -> Vec4 {
+        if p == ALL_IN_CONTACT {
+            x
+        } else {
+            x.component_mul(&lanes(p))
+        }
+    }
+
+    /// The road nodes of a step whose wheels `nodes` changed road rate, from the inputs at its
+    /// two ends: θ is where the tangents y₀ + ẏ₀ t and y₁ − ẏ₁ (h − t) of the height meet,
+    /// clamped to [0, 1] (an input that is not piecewise linear may put it outside; a smooth
+    /// one gives θ ≈ 1/2); `max`/`min` also map the NaN of a vanishing jump into the range.
+    #[inline]
+    #[allow(clippy::manual_clamp)] // clamp would pass the NaN on
+    fn step_nodes(
+        &self,
+        nodes: usize,
+        (y, yd): (&Vec4, &Vec4),
+        (y1, yd1): (&Vec4, &Vec4),
+        loads: &Vec4,
+    ) -> StepNodes {
+        let h = self.options.dt_s;
+        let keep = lanes(nodes);
+        let rate_jump = (yd1 - yd).component_mul(&keep);
+        // The lanes without a node divide by 1 (and their θ is zeroed).
+        let den = rate_jump * h + (Vec4::repeat(1.0) - keep);
+        let at = Vec4::from_fn(|i, _| {
+            ((yd1[i] * h - (y1[i] - y[i])) / den[i]).max(0.0).min(1.0) * keep[i]
+        });
+        StepNodes {
+            nodes,
+            at,
+            rate_jump,
+            jump: rate_jump.component_mul(&self.ct),
+            loads: *loads,
+        }
+    }
+
+    /// Adds to the sample at the end of a step the jumps of the tire loads at the road nodes of
+    /// the step, and when they happened. Under unilateral contact only for wheels loaded at both
+    /// ends of the step (an airborne tire's damper does not act).
+    #[inline]
+    fn add_load_jumps(&self, s: &mut StepSample, n: &StepNodes) {
+        for (i, w) in s.wheels.0.iter_mut().enumerate() {
+            if n.nodes & (1 << i) == 0
+                || (self.options.contact == Contact::Unilateral
+                    && !(n.loads[i] > 0.0 && w.in_contact))
+            {
+                continue;
+            }
+            w.load_jump_n = n.jump[i];
+            w.load_jump_at = n.at[i];
+        }
     }
 
     fn contact_pattern(&self, loads: &Vec4) -> usize {
@@ -417,7 +569,16 @@ impl<'m> Integrator<'m> {
         };
         let (mut a, mut loads) = self.acceleration(&q, &v, &y, &yd);
         let dt = self.options.dt_s;
-        if self.emit(0, speed_m_per_s, (&q, &v, &a), (&y, &yd), &loads, observer)? == Flow::Stop {
+        if self.emit(
+            0,
+            speed_m_per_s,
+            (&q, &v, &a),
+            (&y, &yd),
+            &loads,
+            None,
+            observer,
+        )? == Flow::Stop
+        {
             return Ok(0);
         }
         let mut pattern = self.contact_pattern(&loads);
@@ -426,9 +587,12 @@ impl<'m> Integrator<'m> {
                 .next()
                 .ok_or(SolverError::InputExhausted { step, steps })?;
             let (y1, yd1) = to_vecs(&next);
-            if let Some(w) = Wheel::ALL
-                .iter()
-                .find(|w| !(y1[w.index()].is_finite() && yd1[w.index()].is_finite()))
+            // A sum is finite when every term is (a finite overflow is let through by the exact
+            // search): one test per step instead of eight.
+            if !(y1.sum() + yd1.sum()).is_finite()
+                && let Some(w) = Wheel::ALL
+                    .iter()
+                    .find(|w| !(y1[w.index()].is_finite() && yd1[w.index()].is_finite()))
             {
                 return Err(SolverError::NonFiniteInput {
                     step,
@@ -436,13 +600,29 @@ impl<'m> Integrator<'m> {
                     wheel: w.key(),
                 });
             }
+            let nodes = self.node_mask(&yd, &yd1);
+            let node_info =
+                (nodes != 0).then(|| self.step_nodes(nodes, (&y, &yd), (&y1, &yd1), &loads));
             match self.options.scheme {
                 Scheme::Newmark { gamma, beta } => {
+                    // At road nodes the scheme's weighting (1 − γ) ẏ₀ + γ ẏ₁ of the road rate is
+                    // not its step mean Δy/h; this corrects f₁ (weighted by γ) so that it is.
+                    // Airborne wheels feel no road. (From Δy/h rather than θ: the step's
+                    // solve then need not wait for θ's division.)
+                    let rate_excess = node_info.as_ref().map(|n| {
+                        ((y1 - y) / dt - yd * (1.0 - gamma) - yd1 * gamma)
+                            .component_mul(&self.ct)
+                            .component_mul(&lanes(n.nodes))
+                            / gamma
+                    });
                     let mut p = pattern;
                     let mut result = None;
                     let mut consistent = false;
                     for _ in 0..6 {
-                        let f = self.pattern_force(p, &y1, &yd1);
+                        let mut f = self.pattern_force(p, &y1, &yd1);
+                        if let Some(e) = rate_excess {
+                            f += Self::in_contact(p, e);
+                        }
                         let pat = self.pattern(p);
                         let u1 = pat.w * f + pat.b1 * q + pat.b2 * v + pat.b3 * a;
                         let a1 = (u1 - q) * (1.0 / (beta * dt * dt))
@@ -465,6 +645,15 @@ impl<'m> Integrator<'m> {
                     // otherwise (an unresolved switch) re-evaluate the law at the new state.
                     if consistent {
                         a = a1;
+                        if let Some(e) = rate_excess {
+                            // a₁ balances the corrected force; the contact law's acceleration
+                            // at the step end is without the correction.
+                            let e = Self::in_contact(p, e);
+                            for (i, w) in Wheel::ALL.iter().enumerate() {
+                                let r = wheel_row(*w);
+                                a[r] -= self.minv[r] * e[i];
+                            }
+                        }
                         loads = l1;
                     } else {
                         let (acc, l) = self.acceleration(&q, &v, &y1, &yd1);
@@ -474,7 +663,17 @@ impl<'m> Integrator<'m> {
                     pattern = self.contact_pattern(&loads);
                 }
                 Scheme::Rk4 => {
-                    let (ym, ydm) = ((y + y1) * 0.5, (yd + yd1) * 0.5);
+                    let (mut ym, mut ydm) = ((y + y1) * 0.5, (yd + yd1) * 0.5);
+                    // At road nodes: mid-step inputs that give, under Simpson's weights
+                    // (1, 4, 1)/6, the exact step means of the kinked height and of the
+                    // jumping rate.
+                    if let Some(n) = &node_info {
+                        for i in (0..4).filter(|i| nodes & (1 << i) != 0) {
+                            let (th, jump) = (n.at[i], n.rate_jump[i]);
+                            ym[i] -= 0.75 * th * (1.0 - th) * dt * jump;
+                            ydm[i] += 1.5 * (0.5 - th) * jump;
+                        }
+                    }
                     let mut x = Vec14::zeros();
                     x.fixed_rows_mut::<7>(0).copy_from(&q);
                     x.fixed_rows_mut::<7>(7).copy_from(&v);
@@ -501,8 +700,9 @@ impl<'m> Integrator<'m> {
             }
             y = y1;
             yd = yd1;
-            if let Some(i) =
-                (0..7).find(|&i| !(q[i].is_finite() && v[i].is_finite() && a[i].is_finite()))
+            if !(q.sum() + v.sum() + a.sum()).is_finite()
+                && let Some(i) =
+                    (0..7).find(|&i| !(q[i].is_finite() && v[i].is_finite() && a[i].is_finite()))
             {
                 return Err(SolverError::Diverged {
                     step,
@@ -516,6 +716,7 @@ impl<'m> Integrator<'m> {
                 (&q, &v, &a),
                 (&y, &yd),
                 &loads,
+                node_info.as_ref(),
                 observer,
             )? == Flow::Stop
             {
@@ -525,6 +726,7 @@ impl<'m> Integrator<'m> {
         Ok(steps)
     }
 
+    #[allow(clippy::too_many_arguments)]
     #[inline]
     fn emit(
         &self,
@@ -533,9 +735,13 @@ impl<'m> Integrator<'m> {
         (q, v, a): (&Vec7, &Vec7, &Vec7),
         (y, yd): (&Vec4, &Vec4),
         loads: &Vec4,
+        nodes: Option<&StepNodes>,
         observer: &mut dyn Observer,
     ) -> SolverResult<Flow> {
-        let s = self.sample(step, speed, q, v, a, y, yd, loads);
+        let mut s = self.sample(step, speed, q, v, a, y, yd, loads);
+        if let Some(nodes) = nodes {
+            self.add_load_jumps(&mut s, nodes);
+        }
         observer
             .observe(&s)
             .map_err(|e| SolverError::Observer(e.to_string()))
@@ -586,6 +792,8 @@ impl<'m> Integrator<'m> {
                 tire_load_n: total,
                 dynamic_load_n: total - self.static_load[i],
                 in_contact: loads[i] > 0.0,
+                load_jump_n: 0.0,
+                load_jump_at: 0.0,
             }
         });
         StepSample {

@@ -50,6 +50,17 @@ pub struct WheelState {
     pub dynamic_load_n: f64,
     /// Whether the tire touches the road (total load > 0).
     pub in_contact: bool,
+    /// The jump of the tire load inside the step that ends at this sample, N. Under a point
+    /// contact the road rate ẏ is piecewise constant and changes where the wheel passes a node
+    /// of the road profile; the tire damper passes the change straight into the load, which
+    /// jumps by c_t·Δẏ. 0 when the wheel passed no node in the step, has no tire damping or a
+    /// footprint, was airborne at either end of the step (unilateral contact), or the integrator
+    /// was told that the road rate is continuous (`Integrator::with_road_nodes(false)`).
+    pub load_jump_n: f64,
+    /// When in the step the load jumped, as a fraction of the step in [0, 1] (0 without a
+    /// jump). Apart from the jump the load is smooth, so that the load just before the jump is
+    /// close to the chord of the step's end loads less the jump.
+    pub load_jump_at: f64,
 }
 
 /// Everything known at one time step.

@@ -1,9 +1,15 @@
 //! Drive statistics, accumulated step by step without storing the history.
 //!
 //! Definitions (after a settling time at the start, default 2 s, which is skipped):
-//! - dynamic load RMS: RMS of `F_i − F_st,i`; DLC = dynamic load RMS / static load;
+//! - dynamic load RMS: RMS of `F_i − F_st,i` over time; DLC = dynamic load RMS / static load.
+//!   The mean square is the mean of the samples (the trapezoid rule in time) plus, for every
+//!   step in which the load jumps at a road node ([`crate::WheelState::load_jump_n`]), what the
+//!   jump adds to the step's integral beyond the trapezoid of its ends (`load_jump_excess`):
+//!   sampling alone weighs the two sides of a jump half and half wherever in the step it falls,
+//!   a bias that depends on how v·dt lines up with the road grid;
 //! - minimum load: the smallest total tire load; lift-off fraction: the fraction of evaluated
 //!   steps with total load ≤ 0 (with linear contact: where the linear load would be negative);
+//!   both from the samples;
 //! - suspension travel RMS and maximum |travel| (travel = body corner − wheel);
 //! - body heave acceleration RMS; its ISO 2631-1 Wk-weighted RMS (the digital [`WkFilter`] runs
 //!   from step 0 so its transient is also settled) and VDV = (∫ a_w⁴ dt)^¼ over the evaluated
@@ -74,6 +80,8 @@ impl DriveSummary {
 #[derive(Clone, Copy, Debug, Default)]
 struct WheelAcc {
     dyn2: f64,
+    /// Dynamic load at the previous sample, N.
+    prev_dyn: f64,
     min_load: f64,
     zero: u64,
     travel2: f64,
@@ -167,13 +175,21 @@ impl Observer for DriveStatistics {
     fn observe(&mut self, s: &StepSample) -> Result<Flow, ObserverError> {
         let aw = self.wk.filter(s.body.heave_acc_m_per_s2);
         if s.step < self.settle_steps {
+            for w in Wheel::ALL {
+                self.wheels[w].prev_dyn = s.wheels[w].dynamic_load_n;
+            }
             return Ok(Flow::Continue);
         }
         self.n += 1;
         for w in Wheel::ALL {
             let ws = &s.wheels[w];
             let acc = &mut self.wheels[w];
-            acc.dyn2 += ws.dynamic_load_n * ws.dynamic_load_n;
+            let f1 = ws.dynamic_load_n;
+            acc.dyn2 += f1 * f1;
+            if ws.load_jump_n != 0.0 {
+                acc.dyn2 += load_jump_excess(acc.prev_dyn, f1, ws.load_jump_n, ws.load_jump_at);
+            }
+            acc.prev_dyn = f1;
             acc.min_load = acc.min_load.min(ws.tire_load_n);
             if !ws.in_contact {
                 acc.zero += 1;
@@ -189,4 +205,17 @@ impl Observer for DriveStatistics {
         self.pitch2 += b.pitch_acc_rad_per_s2 * b.pitch_acc_rad_per_s2;
         Ok(Flow::Continue)
     }
+}
+
+/// What a jump `j` of the load at `th` (fraction of the step) adds to ∫F² over the step, per
+/// unit step, beyond the trapezoid (F₀² + F₁²)/2 of its end samples `f0`, `f1`. The sum of the
+/// samples' squares is the trapezoid rule, right to O(h²) for a smooth load; with S = F less the
+/// jump (S₀ = F₀, S₁ = F₁ − J, taken linear over the step, so S_θ = F₀ + θ(S₁ − F₀)),
+/// ∫F² = ∫S² + 2J∫_θ¹S + J²(1 − θ), and beyond the trapezoid of F² (that of S² being right)
+/// this is J·[(1 − θ)·S_θ − θ·F₁ + J/2]. For a load that is constant apart from the jump it is
+/// exact: (1/2 − θ)(2F₀J + J²).
+#[inline]
+fn load_jump_excess(f0: f64, f1: f64, j: f64, th: f64) -> f64 {
+    let before = f0 + th * (f1 - j - f0);
+    j * ((1.0 - th) * before - th * f1 + 0.5 * j)
 }
