@@ -227,6 +227,8 @@ fn timeseries_csv_has_the_documented_columns_and_matches_the_summary() {
             "tire_deflection_m",
             "tire_load_n",
             "in_contact",
+            "load_jump_n",
+            "load_jump_at",
         ] {
             expected.push(format!("{q}_{w}"));
         }
@@ -242,12 +244,40 @@ fn timeseries_csv_has_the_documented_columns_and_matches_the_summary() {
     for w in WHEELS {
         // The tire load's RMS about the static load is the summary's dynamic load RMS.
         let stat = s["wheels"][w]["static_load_n"].as_f64().unwrap();
+        // The rows are the samples; where the load jumped at a road node inside a step (point
+        // contact with the paper's tire damping), the step's integral of F² is that of the
+        // load taken linear on each side of the jump: (a² + ab + b²)/3 per unit length, which
+        // replaces the trapezoid (F₀² + F₁²)/2 the samples stand for.
         let c = col(&format!("tire_load_n_{w}"));
-        let rms = (evaluated.iter().map(|r| (r[c] - stat).powi(2)).sum::<f64>()
-            / evaluated.len() as f64)
-            .sqrt();
+        let (cj, ct) = (
+            col(&format!("load_jump_n_{w}")),
+            col(&format!("load_jump_at_{w}")),
+        );
+        let seg = |a: f64, b: f64, len: f64| len * (a * a + a * b + b * b) / 3.0;
+        let mut sum2 = 0.0;
+        let mut jumps = 0;
+        let first = rows.len() - evaluated.len();
+        for k in first..rows.len() {
+            let f1 = rows[k][c] - stat;
+            sum2 += f1 * f1;
+            let (j, th) = (rows[k][cj], rows[k][ct]);
+            if j != 0.0 && k > first {
+                let f0 = rows[k - 1][c] - stat;
+                let before = f0 + th * (f1 - j - f0);
+                let exact = seg(f0, before, th) + seg(before + j, f1, 1.0 - th);
+                sum2 += exact - 0.5 * (f0 * f0 + f1 * f1);
+                jumps += 1;
+            }
+        }
+        assert!(
+            jumps > 100,
+            "{w}: only {jumps} road-node jumps in the time series"
+        );
+        let rms = (sum2 / evaluated.len() as f64).sqrt();
         let want = s["wheels"][w]["dynamic_load_rms_n"].as_f64().unwrap();
-        assert!((rms / want - 1.0).abs() < 0.01, "{w}: {rms} vs {want}");
+        // Agrees to about 1e-4 (the two take the smooth part of a jump step slightly
+        // differently); without the jump correction the samples miss it by 0.4–1.2 %.
+        assert!((rms / want - 1.0).abs() < 1e-3, "{w}: {rms} vs {want}");
         // Wheel hop = road − tire deflection, sample by sample.
         let (road, hop, defl) = (
             col(&format!("road_m_{w}")),

@@ -490,6 +490,25 @@ impl Drive {
     /// the spec's PSD; for a profile the fitted PSD). `None` for a profile whose PSD could not
     /// be fitted.
     pub fn spectral(&self) -> Option<DriveSummary> {
+        let point_damped = self.road.spectral_spec()?.enveloping_length_m.is_none()
+            && Wheel::ALL.iter().any(|&w| {
+                self.model.footprint_length_m[w] == 0.0
+                    && self.model.corners[w].tire_damping_n_s_per_m > 0.0
+            });
+        if point_damped {
+            self.spectral_with_images(4, 2)
+        } else {
+            self.spectral_with_images(2, 2)
+        }
+    }
+
+    /// The spectral expectation integrating the road's images to `images`, those beyond
+    /// `richardson_from` with weight 2 (see [`Drive::spectral`]).
+    pub(crate) fn spectral_with_images(
+        &self,
+        images: i32,
+        richardson_from: i32,
+    ) -> Option<DriveSummary> {
         let road = self.road.spectral_spec()?;
         let dx = road.dx_m;
         let env = road.enveloping_length_m;
@@ -505,9 +524,14 @@ impl Drive {
         // the enveloping moving average). The interpolant of a sampled band-limited process has
         // the spectrum Σ_k G(|n − k/Δx|)·sinc⁴(nΔx): the road band times the triangle kernel, plus
         // its images around k/Δx. The images are weak in height but not in slope (their slope
-        // PSD is ≈ (nΔx)² of the band's), and the tire damper passes road velocity straight
-        // into the tire load, so the first IMAGES images are integrated too.
-        const IMAGES: i32 = 2;
+        // PSD is ≈ (nΔx)² of the band's), and a tire damper at a point contact passes road
+        // velocity straight into the tire load: there the k-th image adds ∝ 1/k² to the load
+        // variance, a tail ∝ 1/K beyond the K-th. So for such a model the images to 2K are
+        // integrated with the Richardson weights 1 (|k| ≤ K) and 2 (K < |k| ≤ 2K), i.e.
+        // 2·σ²(2K) − σ²(K), which cancels the 1/K tail ([`Drive::spectral`] takes K = 2: 0.04 %
+        // from converged, at 1.8× the cost of two images; K = 4 would be 0.012 % at 3.4×).
+        // Elsewhere (a footprint or the enveloping filter smooths the kinks, or no tire
+        // damping) two images are plenty.
         let base = |n: f64| -> (f64, f64) {
             let mut g = road.displacement_psd_m3(n);
             if g == 0.0 {
@@ -518,21 +542,26 @@ impl Drive {
             }
             (g, g * road.coherency(n, track))
         };
+        let (lo, hi) = (road.n_min_cycles_per_m, road.n_max_cycles_per_m);
         let sum = |n: f64, which: usize| -> f64 {
             let kernel = sinc(n * dx).powi(4);
-            (-IMAGES..=IMAGES)
+            // Only the images whose band holds n contribute: |n − k/Δx| ≤ n_max (one more on
+            // each side for rounding; the others are exact zeros).
+            let k_lo = (((n - hi) * dx).floor() as i32 - 1).max(-images);
+            let k_hi = (((n + hi) * dx).ceil() as i32 + 1).min(images);
+            (k_lo..=k_hi)
                 .map(|k| {
                     let b = base((n - k as f64 / dx).abs());
-                    if which == 0 { b.0 } else { b.1 }
+                    let weight = if k.abs() > richardson_from { 2.0 } else { 1.0 };
+                    weight * if which == 0 { b.0 } else { b.1 }
                 })
                 .sum::<f64>()
                 * kernel
         };
         let psd = |n: f64| sum(n, 0);
         let cross = |n: f64| sum(n, 1);
-        let (lo, hi) = (road.n_min_cycles_per_m, road.n_max_cycles_per_m);
         let mut bands = vec![(lo, hi)];
-        for k in 1..=IMAGES {
+        for k in 1..=images {
             let c = k as f64 / dx;
             bands.push((c - hi, c - lo));
             bands.push((c + lo, c + hi));
@@ -658,6 +687,53 @@ mod tests {
             length,
             &DriveSettings::default(),
         )
+    }
+
+    #[test]
+    fn the_spectral_images_of_a_damped_point_contact_are_summed_to_convergence() {
+        // The road-grid images' 1/K tail (see Drive::spectral). Against the Richardson sum to
+        // 128 images (K = 64), in front DLC at class C, 80 km/h: the one used (K = 2, four
+        // images) is 4.1e-4 low (K = 4: 1.2e-4, K = 8: 3e-5); 64 images summed plainly are
+        // 1.4e-4 low and two images 0.35 % low.
+        let d = c_drive(80.0, DriveLength::Default).unwrap();
+        let dlc = |s: &DriveSummary| s.wheel(Wheel::FL).dlc;
+        let reference = dlc(&d.spectral_with_images(64, 64).unwrap());
+        let used = dlc(&d.spectral().unwrap());
+        let two = dlc(&d.spectral_with_images(2, 2).unwrap());
+        let richardson_64 = dlc(&d.spectral_with_images(128, 64).unwrap());
+        let err = |x: f64| x / richardson_64 - 1.0;
+        assert!(
+            (-6e-4..0.0).contains(&err(used)),
+            "Richardson K = 2: {}",
+            err(used)
+        );
+        let k4 = err(dlc(&d.spectral_with_images(8, 4).unwrap()));
+        assert!(
+            err(used) < k4 && k4 < 0.0,
+            "K = 4: {k4} (it converges from below)"
+        );
+        assert!(
+            (-3e-4..0.0).contains(&err(reference)),
+            "64 images: {}",
+            err(reference)
+        );
+        assert!(
+            (-0.0045..-0.0025).contains(&err(two)),
+            "two images: {}",
+            err(two)
+        );
+        // A model with a footprint is unchanged: two images, bit for bit.
+        let rung = crate::ladder::find_model("realistic").unwrap();
+        let fp = Drive::with_model(
+            Case::paper_scenario(1).unwrap(),
+            RoadSource::class(Iso8608Class::C),
+            80.0,
+            DriveLength::Default,
+            &DriveSettings::default(),
+            &rung,
+        )
+        .unwrap();
+        assert_eq!(fp.spectral(), fp.spectral_with_images(2, 2));
     }
 
     #[test]

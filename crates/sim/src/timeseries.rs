@@ -1,7 +1,7 @@
 //! The time history of a drive as CSV (`ridesim drive --timeseries`): one row per step, or per
 //! sample at a chosen rate, with time, the body states and accelerations, the ISO 2631-1
 //! Wk-weighted heave acceleration, and per wheel the road height, wheel hop, suspension travel,
-//! tire deflection, tire load and contact. Column names carry their units ([`columns`]).
+//! tire deflection, tire load, contact and the load's jump at a road node. Column names carry their units ([`columns`]).
 
 use crate::CancelToken;
 use crate::error::{SimError, SimResult};
@@ -12,13 +12,15 @@ use ridesim_solver::{Flow, Observer, ObserverError, StepSample, WkFilter};
 use std::path::Path;
 
 /// Per-wheel quantities, in column order (each column is `<name>_<wheel>`).
-const WHEEL_COLUMNS: [&str; 6] = [
+const WHEEL_COLUMNS: [&str; 8] = [
     "road_m",
     "hop_m",
     "suspension_travel_m",
     "tire_deflection_m",
     "tire_load_n",
     "in_contact",
+    "load_jump_n",
+    "load_jump_at",
 ];
 
 /// The column names, in order: `t_s`, `distance_m`, `heave_m`, `roll_rad`, `pitch_rad`,
@@ -27,7 +29,13 @@ const WHEEL_COLUMNS: [&str; 6] = [
 /// `rl`, `rr`: `road_m_<w>` (road height under the wheel), `hop_m_<w>` (wheel displacement from
 /// static equilibrium, up), `suspension_travel_m_<w>` (body corner − wheel, positive =
 /// extension), `tire_deflection_m_<w>` (road − wheel, positive = more compression than static),
-/// `tire_load_n_<w>` (total tire load) and `in_contact_<w>` (1 or 0).
+/// `tire_load_n_<w>` (total tire load), `in_contact_<w>` (1 or 0), `load_jump_n_<w>` (the jump
+/// of the tire load inside the step that ends at this row, N: under a point contact with tire
+/// damping the load jumps by c_t·Δẏ where the wheel passes a road node, see
+/// [`ridesim_solver::WheelState::load_jump_n`]; 0 otherwise) and `load_jump_at_<w>` (where in
+/// that step the jump fell, a fraction in [0, 1]). The jump columns describe the one step
+/// ending at the row, so they complete the load's integral only when every step is written
+/// (no `record_rate_hz`).
 pub fn columns() -> Vec<String> {
     let mut c: Vec<String> = [
         "t_s",
@@ -90,7 +98,7 @@ impl TimeseriesWriter {
             wk: WkFilter::new(dt_s),
             rows: Decimator::new(dt_s, rate),
             written: 0,
-            row: Vec::with_capacity(12 + 24),
+            row: Vec::with_capacity(12 + 4 * WHEEL_COLUMNS.len()),
             failure: None,
         })
     }
@@ -160,6 +168,8 @@ impl Observer for TimeseriesWriter {
                 x.tire_deflection_m,
                 x.tire_load_n,
                 if x.in_contact { 1.0 } else { 0.0 },
+                x.load_jump_n,
+                x.load_jump_at,
             ]);
         }
         if let Some(v) = self.row.iter().find(|v| !v.is_finite()) {
