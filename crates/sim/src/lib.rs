@@ -62,4 +62,4 @@ pub use ladder::{ModelRung, builtin_models, find_model, select_models};
 pub use record::{McapRecording, RecordingOptions};
 pub use road_source::{ProfileRoad, RoadOverrides, RoadSource};
 pub use study::{Study, StudyCase, StudyOptions, StudyResult, StudyRoad};
-pub use timeseries::TimeseriesWriter;
+pub use timeseries::{SeriesCollector, TimeseriesWriter};

@@ -66,11 +66,113 @@ pub fn columns() -> Vec<String> {
 /// [`TimeseriesWriter::finish`]).
 pub struct TimeseriesWriter {
     csv: csv::Writer<AtomicFile>,
-    wk: WkFilter,
-    rows: Decimator,
+    rows: RowBuilder,
     written: u64,
-    row: Vec<f64>,
     failure: Option<SimError>,
+}
+
+/// Builds the rows of [`columns`] from the step samples (the Wk filter runs at every step; a
+/// row is made at the chosen rate).
+struct RowBuilder {
+    wk: WkFilter,
+    due: Decimator,
+    row: Vec<f64>,
+}
+
+impl RowBuilder {
+    fn new(dt_s: f64, rate_hz: f64) -> RowBuilder {
+        RowBuilder {
+            wk: WkFilter::new(dt_s),
+            due: Decimator::new(dt_s, rate_hz),
+            row: Vec::with_capacity(12 + 4 * WHEEL_COLUMNS.len()),
+        }
+    }
+
+    /// The row of this sample, if one is due; an error names a non-finite value.
+    fn build(&mut self, s: &StepSample) -> Result<Option<&[f64]>, ObserverError> {
+        let wk = self.wk.filter(s.body.heave_acc_m_per_s2);
+        if !self.due.due(s.step) {
+            return Ok(None);
+        }
+        let b = &s.body;
+        self.row.clear();
+        self.row.extend([
+            s.t_s,
+            s.distance_m,
+            b.heave_m,
+            b.roll_rad,
+            b.pitch_rad,
+            b.heave_rate_m_per_s,
+            b.roll_rate_rad_per_s,
+            b.pitch_rate_rad_per_s,
+            b.heave_acc_m_per_s2,
+            b.roll_acc_rad_per_s2,
+            b.pitch_acc_rad_per_s2,
+            wk,
+        ]);
+        for w in Wheel::ALL {
+            let x = &s.wheels[w];
+            self.row.extend([
+                x.road_m,
+                x.hop_m,
+                x.suspension_travel_m,
+                x.tire_deflection_m,
+                x.tire_load_n,
+                if x.in_contact { 1.0 } else { 0.0 },
+                x.load_jump_n,
+                x.load_jump_at,
+            ]);
+        }
+        if let Some(v) = self.row.iter().find(|v| !v.is_finite()) {
+            return Err(format!("time series: non-finite value {v} at t = {} s", s.t_s).into());
+        }
+        Ok(Some(&self.row))
+    }
+}
+
+/// Keeps the time history of a drive in memory, one vector per column of [`columns`] (for the
+/// Python package and other programs that want arrays rather than a file).
+pub struct SeriesCollector {
+    rows: RowBuilder,
+    data: Vec<Vec<f64>>,
+}
+
+impl SeriesCollector {
+    /// Collects a drive with time step `dt_s`, every step or, with `rate_hz`, at that rate.
+    ///
+    /// # Errors
+    /// A bad rate (named `record_rate_hz`, with its unit).
+    pub fn new(dt_s: f64, rate_hz: Option<f64>) -> SimResult<SeriesCollector> {
+        let rate = match rate_hz {
+            Some(r) => check_rate("record_rate_hz", r, dt_s)?,
+            None => 1.0 / dt_s,
+        };
+        Ok(SeriesCollector {
+            rows: RowBuilder::new(dt_s, rate),
+            data: vec![Vec::new(); columns().len()],
+        })
+    }
+
+    /// Rows collected so far.
+    pub fn rows(&self) -> usize {
+        self.data.first().map_or(0, Vec::len)
+    }
+
+    /// The columns, named as in [`columns`], in that order.
+    pub fn into_columns(self) -> Vec<(String, Vec<f64>)> {
+        columns().into_iter().zip(self.data).collect()
+    }
+}
+
+impl Observer for SeriesCollector {
+    fn observe(&mut self, s: &StepSample) -> Result<Flow, ObserverError> {
+        if let Some(row) = self.rows.build(s)? {
+            for (col, v) in self.data.iter_mut().zip(row) {
+                col.push(*v);
+            }
+        }
+        Ok(Flow::Continue)
+    }
 }
 
 impl TimeseriesWriter {
@@ -95,10 +197,8 @@ impl TimeseriesWriter {
         csv.write_record(columns()).map_err(|e| csv_err(path, e))?;
         Ok(TimeseriesWriter {
             csv,
-            wk: WkFilter::new(dt_s),
-            rows: Decimator::new(dt_s, rate),
+            rows: RowBuilder::new(dt_s, rate),
             written: 0,
-            row: Vec::with_capacity(12 + 4 * WHEEL_COLUMNS.len()),
             failure: None,
         })
     }
@@ -139,43 +239,10 @@ fn csv_err(path: &Path, e: csv::Error) -> SimError {
 
 impl Observer for TimeseriesWriter {
     fn observe(&mut self, s: &StepSample) -> Result<Flow, ObserverError> {
-        let wk = self.wk.filter(s.body.heave_acc_m_per_s2);
-        if !self.rows.due(s.step) {
+        let Some(row) = self.rows.build(s)? else {
             return Ok(Flow::Continue);
-        }
-        let b = &s.body;
-        self.row.clear();
-        self.row.extend([
-            s.t_s,
-            s.distance_m,
-            b.heave_m,
-            b.roll_rad,
-            b.pitch_rad,
-            b.heave_rate_m_per_s,
-            b.roll_rate_rad_per_s,
-            b.pitch_rate_rad_per_s,
-            b.heave_acc_m_per_s2,
-            b.roll_acc_rad_per_s2,
-            b.pitch_acc_rad_per_s2,
-            wk,
-        ]);
-        for w in Wheel::ALL {
-            let x = &s.wheels[w];
-            self.row.extend([
-                x.road_m,
-                x.hop_m,
-                x.suspension_travel_m,
-                x.tire_deflection_m,
-                x.tire_load_n,
-                if x.in_contact { 1.0 } else { 0.0 },
-                x.load_jump_n,
-                x.load_jump_at,
-            ]);
-        }
-        if let Some(v) = self.row.iter().find(|v| !v.is_finite()) {
-            return Err(format!("time series: non-finite value {v} at t = {} s", s.t_s).into());
-        }
-        if let Err(e) = self.csv.serialize(&self.row) {
+        };
+        if let Err(e) = self.csv.serialize(row) {
             let text = e.to_string();
             self.failure = Some(match e.into_kind() {
                 csv::ErrorKind::Io(io) => SimError::io("cannot write the time-series file", io),

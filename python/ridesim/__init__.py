@@ -1,0 +1,217 @@
+"""ridesim from Python: the 7-DOF full-car ride and road-holding simulator.
+
+Every function calls the Rust library (``ridesim-sim``) that the ``ridesim`` command line
+calls, so the numbers are the same bit for bit. Units are SI and in every name (``speed_kmh``
+is the one exception, as on the command line). Errors are :class:`RidesimError` (a
+``ValueError``) carrying the library's one-line message: the field, the value and the unit.
+
+Example::
+
+    import ridesim
+    d = ridesim.drive(road_class="C", speed_kmh=80, length_m=300)
+    d["wheels"]["fl"]["dlc"]            # dynamic load coefficient, front left
+    d["series"]["tire_load_n_fl"]       # its tire load at every step, a NumPy array
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any, Dict, Iterable, List, Optional, Sequence, Union
+
+import numpy as np
+
+from . import _native
+from ._native import RidesimError
+
+__all__ = [
+    "RidesimError",
+    "modes",
+    "road",
+    "drive",
+    "compare",
+    "read_mcap",
+    "model_names",
+    "__version__",
+]
+
+__version__: str = _native.__version__
+
+PathLike = Union[str, "os.PathLike[str]"]
+
+
+def _array(b: bytes) -> np.ndarray:
+    """A little-endian float64 column from the extension as a writable NumPy array."""
+    return np.frombuffer(b, dtype="<f8").astype(np.float64, copy=True)
+
+
+def _path(p: Optional[PathLike]) -> Optional[str]:
+    return None if p is None else os.fspath(p)
+
+
+def modes(
+    *,
+    scenarios: Optional[Sequence[int]] = None,
+    vehicle: Optional[PathLike] = None,
+    tires: Optional[str] = None,
+    model: str = "paper",
+) -> List[Dict[str, Any]]:
+    """The paper's modal analysis (``ridesim modes --format json``).
+
+    One dict per case (the 12 paper scenarios by default, or ``scenarios=[1, 4]``, or a
+    ``vehicle`` JSON file, or ``tires="FRONT,REAR"``): ``modes`` lists each mode's ``label``,
+    ``undamped_hz``, ``damped_hz`` (None when over-damped), ``damping_ratio`` and mass-normalised
+    ``shape``. ``model`` is a ladder rung whose tire damping is used (``"paper"``: 5020 N·s/m).
+    """
+    return _native.modes(
+        scenarios=None if scenarios is None else list(scenarios),
+        vehicle=_path(vehicle),
+        tires=tires,
+        model=model,
+    )
+
+
+def road(
+    *,
+    road_class: Optional[str] = None,
+    road: Optional[PathLike] = None,
+    length_m: Optional[float] = None,
+    seed: Optional[int] = None,
+    dx_m: Optional[float] = None,
+    n_max_cycles_per_m: Optional[float] = None,
+    coherence: Optional[str] = None,
+    track_m: Optional[float] = None,
+    analyze: bool = True,
+) -> Dict[str, Any]:
+    """A two-track road profile (``ridesim road generate`` + ``road analyze``).
+
+    From an ISO 8608 class (``"A"``..``"H"``, default C) or a road file (generator spec JSON,
+    CSV or OpenCRG). Returns ``x_m``, ``left_m``, ``right_m`` (NumPy arrays), ``dx_m``, the
+    ``spec``, and with ``analyze`` the ``analysis`` (fitted Gd(n0), waviness, class, IRI,
+    coherence) and the Welch ``psd`` (``n_cycles_per_m``, ``left_m3``, ``right_m3`` arrays).
+    """
+    out = _native.road(
+        road_class=road_class,
+        road=_path(road),
+        length_m=length_m,
+        seed=seed,
+        dx_m=dx_m,
+        n_max_cycles_per_m=n_max_cycles_per_m,
+        coherence=coherence,
+        track_m=track_m,
+        analyze_profile=analyze,
+    )
+    for k in ("x_m", "left_m", "right_m"):
+        out[k] = _array(out[k])
+    if "psd" in out:
+        out["psd"] = {k: _array(v) for k, v in out["psd"].items()}
+    return out
+
+
+def drive(
+    *,
+    road_class: Optional[str] = None,
+    speed_kmh: float = 72.0,
+    scenario: Optional[int] = None,
+    vehicle: Optional[PathLike] = None,
+    tires: Optional[str] = None,
+    road: Optional[PathLike] = None,
+    length_m: Optional[float] = None,
+    duration_s: Optional[float] = None,
+    seed: Optional[int] = None,
+    model: str = "paper",
+    integrator: str = "newmark",
+    dt_s: float = 0.001,
+    contact: str = "unilateral",
+    settle_s: float = 2.0,
+    spectral: bool = True,
+    series: bool = True,
+    record_rate_hz: Optional[float] = None,
+    mcap: Optional[PathLike] = None,
+    overwrite: bool = False,
+) -> Dict[str, Any]:
+    """One drive (``ridesim drive``), with the same defaults.
+
+    Returns the summary JSON of ``ridesim drive --summary-json`` as a dict (``wheels`` →
+    ``fl``/``fr``/``rl``/``rr`` → ``dlc``, ``dynamic_load_rms_n``, ``lift_off_fraction``, ...;
+    ``body``; the settings; with ``spectral`` the frequency-domain expectation beside each
+    value) and, with ``series``, ``series``: the ``--timeseries`` columns (``t_s``,
+    ``heave_acc_m_s2``, ``tire_load_n_fl``, ...; see docs/library.md) as NumPy arrays, every
+    step or at ``record_rate_hz``. ``mcap`` also records the drive for Foxglove (an existing
+    file is replaced only with ``overwrite=True``).
+    """
+    out = _native.drive(
+        road_class=road_class,
+        speed_kmh=float(speed_kmh),
+        scenario=scenario,
+        vehicle=_path(vehicle),
+        tires=tires,
+        road=_path(road),
+        length_m=length_m,
+        duration_s=duration_s,
+        seed=seed,
+        model=model,
+        integrator=integrator,
+        dt_s=float(dt_s),
+        contact=contact,
+        settle_s=float(settle_s),
+        spectral=spectral,
+        series=series,
+        record_rate_hz=record_rate_hz,
+        mcap=_path(mcap),
+        overwrite=overwrite,
+    )
+    if "series" in out:
+        out["series"] = {k: _array(v) for k, v in out["series"].items()}
+    return out
+
+
+def compare(
+    *,
+    models: Optional[Iterable[str]] = None,
+    scenarios: Optional[Iterable[int]] = None,
+    classes: Optional[Iterable[str]] = None,
+    speeds_kmh: Optional[Iterable[float]] = None,
+    seeds: Optional[Iterable[int]] = None,
+    length_m: Optional[float] = None,
+    aggregate: bool = False,
+    serial: bool = False,
+) -> List[Dict[str, Any]]:
+    """The tire-set sweep (``ridesim compare``) on common random numbers.
+
+    Defaults as on the command line: every model rung (:func:`model_names`), the 12 paper
+    scenarios, classes A–E, 50/80/110 km/h, seeds 1–3, 2000 m. Returns one flat dict per run
+    (the ``run`` rows of summary.csv: ``model``, ``tire_set``, ``road``, ``speed_kmh``,
+    ``seed``, ``flags``, ``dlc_fl``, ..., ``spectral_dlc_fl``, ...), or with ``aggregate`` one
+    per (model, tire set, road, speed) with the means over the seeds and ``<metric>_ci95``:
+    ``pandas.DataFrame(ridesim.compare(...))`` takes either directly.
+    """
+    return _native.compare(
+        models=None if models is None else list(models),
+        scenarios=None if scenarios is None else list(scenarios),
+        classes=None if classes is None else list(classes),
+        speeds_kmh=None if speeds_kmh is None else [float(v) for v in speeds_kmh],
+        seeds=None if seeds is None else list(seeds),
+        length_m=length_m,
+        aggregate=aggregate,
+        serial=serial,
+    )
+
+
+def read_mcap(
+    path: PathLike, *, topics: Optional[Iterable[str]] = None
+) -> Dict[str, Dict[str, np.ndarray]]:
+    """The signals of a ridesim MCAP recording as NumPy arrays.
+
+    ``{topic: {"log_time_s": t, field: values, ...}}`` for every JSON topic but the 3D scene
+    (or the ``topics`` named), fields by dotted path (``tire_load_n``, ``in_contact`` as 0/1,
+    ``transforms.0.translation.z``); a field missing from a message is NaN.
+    """
+    out = _native.read_mcap(
+        _path(path), topics=None if topics is None else list(topics)
+    )
+    return {t: {k: _array(v) for k, v in cols.items()} for t, cols in out.items()}
+
+
+def model_names() -> List[str]:
+    """The built-in model-ladder rungs, in order (``ridesim preset models``)."""
+    return _native.model_names()
