@@ -16,11 +16,55 @@ use std::process::ExitCode;
 use std::sync::atomic::{AtomicI32, AtomicU32, Ordering};
 
 /// Time-domain road-excitation simulator for vehicle ride and road holding.
+///
+/// Conventions (docs/cli.md): data on stdout, status and errors on stderr; `-` as an output
+/// file is stdout; exit 0 success, 1 runtime failure, 2 bad input, 130 interrupted (Ctrl-C).
 #[derive(Parser, Debug)]
-#[command(name = "ridesim", version, about, long_about = None)]
+#[command(name = "ridesim", version, about)]
 struct Cli {
+    /// No progress bars and no status lines on stderr (errors are still printed).
+    #[arg(short, long, global = true)]
+    quiet: bool,
+    /// Worker threads of the parallel pool (compare, envelope): 0 or absent = all cores (or
+    /// RAYON_NUM_THREADS).
+    #[arg(
+        long,
+        global = true,
+        value_name = "N",
+        value_parser = parse_threads,
+        allow_negative_numbers = true
+    )]
+    threads: Option<usize>,
     #[command(subcommand)]
     command: Command,
+}
+
+/// The most worker threads `--threads` accepts.
+const MAX_THREADS: usize = 1024;
+
+/// Parses `--threads N`: a whole number 0..=[`MAX_THREADS`].
+fn parse_threads(text: &str) -> Result<usize, String> {
+    let n: usize = text.trim().parse().map_err(|_| {
+        format!("expected a whole number of threads 0..={MAX_THREADS} (0 = all cores)")
+    })?;
+    if n > MAX_THREADS {
+        return Err(format!(
+            "at most {MAX_THREADS} threads (0 = all cores), got {n} threads"
+        ));
+    }
+    Ok(n)
+}
+
+/// Sizes the global rayon pool that studies and envelopes run on: `n` threads, or rayon's
+/// default (all cores, or `RAYON_NUM_THREADS`) for 0 or absent.
+fn set_threads(n: Option<usize>) -> anyhow::Result<()> {
+    if let Some(n) = n.filter(|&n| n > 0) {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global()
+            .map_err(|e| anyhow::anyhow!("cannot start {n} worker threads (--threads): {e}"))?;
+    }
+    Ok(())
 }
 
 #[derive(Subcommand, Debug)]
@@ -39,6 +83,10 @@ enum Command {
     Inspect(commands::inspect::InspectArgs),
     /// Print a built-in preset (vehicle, tires, scenarios) as JSON, to copy and edit.
     Preset(commands::preset::PresetArgs),
+    /// Print a shell completion script (bash, zsh, fish, powershell, elvish) to stdout.
+    Completions(commands::docs::CompletionsArgs),
+    /// Print the man page (roff) to stdout, or write one page per command into a folder.
+    Man(commands::docs::ManArgs),
 }
 
 /// The run was interrupted (its message is already printed): exit code 130.
@@ -62,6 +110,8 @@ fn run(cli: Cli, cancel: &CancelToken) -> anyhow::Result<()> {
         Command::Envelope(a) => commands::envelope::run(a, cancel),
         Command::Inspect(a) => commands::inspect::run(a),
         Command::Preset(a) => commands::preset::run(a),
+        Command::Completions(a) => commands::docs::completions(a),
+        Command::Man(a) => commands::docs::man(a),
     }
 }
 
@@ -211,17 +261,36 @@ fn message(err: &anyhow::Error) -> String {
     msg
 }
 
-/// Whether an I/O error is a failure of the environment (exit 1) rather than bad input; an
-/// error wrapping another (a compression stream's) is looked into.
+/// Whether an I/O error is a failure of the environment (exit 1) rather than bad input: the
+/// system refused or failed the operation (permission denied, read-only file system, disk full,
+/// file too large, quota, EIO). A missing input file or folder stays bad input (exit 2), as do
+/// ridesim's own refusals of an output path (a folder, a device, an existing file without
+/// `--force`). An error wrapping another (a compression stream's) is looked into.
 fn is_runtime_failure(e: &std::io::Error) -> bool {
     use std::io::ErrorKind as K;
     matches!(
         e.kind(),
-        K::StorageFull | K::FileTooLarge | K::QuotaExceeded | K::WriteZero
+        K::StorageFull
+            | K::FileTooLarge
+            | K::QuotaExceeded
+            | K::WriteZero
+            | K::PermissionDenied
+            | K::ReadOnlyFilesystem
     ) || e.raw_os_error() == Some(5)
         || e.get_ref()
             .and_then(|inner| inner.downcast_ref::<std::io::Error>())
             .is_some_and(is_runtime_failure)
+}
+
+/// Whether the error is stdout's reader going away while data streamed to it (`--timeseries -`
+/// into `head`): an I/O error of kind broken pipe anywhere in the chain.
+fn broken_pipe(err: &anyhow::Error) -> bool {
+    err.chain().any(|c| {
+        c.downcast_ref::<std::io::Error>()
+            .is_some_and(|e| e.kind() == std::io::ErrorKind::BrokenPipe)
+            || matches!(c.downcast_ref::<SimError>(),
+                Some(SimError::Io { source, .. }) if source.kind() == std::io::ErrorKind::BrokenPipe)
+    })
 }
 
 /// The exit code of an error: 1 for a runtime failure (disk full, file too large, I/O error)
@@ -322,16 +391,19 @@ fn main() -> ExitCode {
         Ok(cli) => cli,
         Err(e) => return clap_exit(&e),
     };
+    out::set_quiet(cli.quiet);
     let cancel = CancelToken::new();
     install_signals(&cancel, cli.command.cancellable());
-    let result = run(cli, &cancel);
+    let result = set_threads(cli.threads).and_then(|()| run(cli, &cancel));
     let signal = FIRST_SIGNAL.load(Ordering::SeqCst);
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(err) if err.downcast_ref::<Interrupted>().is_some() => {
             ExitCode::from(signal_exit_code(if signal == 0 { 2 } else { signal }))
         }
-        Err(err) if err.downcast_ref::<out::StdoutClosed>().is_some() => ExitCode::from(141),
+        Err(err) if err.downcast_ref::<out::StdoutClosed>().is_some() || broken_pipe(&err) => {
+            ExitCode::from(141)
+        }
         Err(err) => {
             out::eprint(format!("ridesim: error: {}", message(&err)));
             ExitCode::from(exit_code(&err))

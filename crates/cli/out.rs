@@ -6,10 +6,50 @@
 //!   (`ridesim modes | head -1`: EPIPE) gives [`StdoutClosed`], which `main` turns into a quiet
 //!   exit with 141 (128 + SIGPIPE, what a shell reports for a program killed by the broken
 //!   pipe); any other failure (`> /dev/full`: ENOSPC) is a one-line error with exit 1.
-//! - [`eprint()`] writes a message line to stderr and never fails (a closed stderr is ignored).
+//! - [`eprint()`] writes a message line to stderr and never fails (a closed stderr is ignored):
+//!   errors and the notices of an interruption. [`status()`] does the same for status lines
+//!   (`wrote …`, timings), which `--quiet` silences ([`set_quiet`]).
+//!
+//! Data goes to stdout, everything else to stderr. An output file named `-` is standard output
+//! ([`is_stdout`]); binary data is written there only when stdout is not a terminal
+//! ([`check_binary_stdout`]).
 
+use anyhow::bail;
 use ridesim_sim::output::escape_control;
-use std::io::{self, Write};
+use std::io::{self, IsTerminal, Write};
+use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// Whether `--quiet` was given.
+static QUIET: AtomicBool = AtomicBool::new(false);
+
+/// Sets `--quiet`: no status lines ([`status()`]) and no progress bars.
+pub fn set_quiet(quiet: bool) {
+    QUIET.store(quiet, Ordering::Relaxed);
+}
+
+/// Whether `--quiet` was given.
+pub fn quiet() -> bool {
+    QUIET.load(Ordering::Relaxed)
+}
+
+/// Whether an output path is `-`, standard output.
+pub fn is_stdout(path: &Path) -> bool {
+    path.as_os_str() == "-"
+}
+
+/// Refuses binary data (`what`, given by `flag`) on standard output when stdout is a terminal.
+///
+/// # Errors
+/// Stdout is a terminal.
+pub fn check_binary_stdout(flag: &str, what: &str) -> anyhow::Result<()> {
+    if io::stdout().is_terminal() {
+        bail!(
+            "{flag} -: refusing to write {what} (binary) to a terminal; redirect standard output (`> file`, `| program`) or give a file name"
+        );
+    }
+    Ok(())
+}
 
 /// Standard output was closed by its reader (broken pipe): exit quietly with 141.
 #[derive(Debug)]
@@ -52,8 +92,16 @@ pub fn print(text: impl AsRef<str>) -> anyhow::Result<()> {
     print_data(escape_text(text.as_ref()).as_bytes())
 }
 
-/// Writes one message line to stderr (control characters escaped); never fails.
+/// Writes one message line to stderr (control characters escaped); never fails. For errors
+/// and interruption notices, which `--quiet` keeps.
 pub fn eprint(line: impl AsRef<str>) {
     let mut err = io::stderr().lock();
     let _ = writeln!(err, "{}", escape_text(line.as_ref()));
+}
+
+/// Writes one status line to stderr, as [`eprint()`], unless `--quiet` was given.
+pub fn status(line: impl AsRef<str>) {
+    if !quiet() {
+        eprint(line);
+    }
 }

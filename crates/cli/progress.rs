@@ -1,7 +1,17 @@
-//! Progress bars on stderr (indicatif; hidden when stderr is not a terminal).
+//! Progress bars on stderr (indicatif; hidden when stderr is not a terminal, and with
+//! `--quiet`).
 
-use indicatif::{ProgressBar, ProgressStyle};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use ridesim_solver::{Flow, Observer, ObserverError, StepSample};
+
+/// A bar of `len` items on stderr, hidden with `--quiet`.
+pub fn bar(len: u64) -> ProgressBar {
+    if crate::out::quiet() {
+        ProgressBar::with_draw_target(Some(len), ProgressDrawTarget::hidden())
+    } else {
+        ProgressBar::new(len)
+    }
+}
 
 /// A bar over the steps of a drive (an observer).
 pub struct Progress {
@@ -12,7 +22,7 @@ pub struct Progress {
 impl Progress {
     /// A bar over `steps` steps.
     pub fn steps(steps: u64, what: &str) -> Self {
-        let bar = ProgressBar::new(steps);
+        let bar = bar(steps);
         bar.set_style(
             ProgressStyle::with_template("{msg} [{bar:40}] {percent}% {per_sec} eta {eta}")
                 .unwrap_or_else(|_| ProgressStyle::default_bar())
@@ -27,7 +37,7 @@ impl Progress {
 
     /// A bar over the runs of a study.
     pub fn runs(runs: u64) -> ProgressBar {
-        let bar = ProgressBar::new(runs);
+        let bar = bar(runs);
         bar.set_style(
             ProgressStyle::with_template(
                 "compare [{bar:40}] {pos}/{len} runs, {per_sec}, eta {eta}",

@@ -207,7 +207,7 @@ pub fn run(args: CompareArgs, cancel: &CancelToken) -> Result<()> {
     if sweep.runs.is_empty() {
         bail!("the study had no runs");
     }
-    crate::out::eprint(format!(
+    crate::out::status(format!(
         "ridesim: {} runs in {:.1} s on {} thread(s); report in {}",
         sweep.runs.len(),
         sweep.elapsed_s,

@@ -7,7 +7,7 @@ use super::common::{SimOptions, parse_seed, refuse_duplicates};
 use crate::Interrupted;
 use anyhow::Result;
 use clap::{Args, ValueEnum};
-use indicatif::{ProgressBar, ProgressStyle};
+use indicatif::ProgressStyle;
 use ridesim_model::Axle;
 use ridesim_road::Iso8608Class;
 use ridesim_sim::envelope::{
@@ -336,7 +336,7 @@ pub fn run(args: EnvelopeArgs, cancel: &CancelToken) -> Result<()> {
     }
     let settings = args.sim.settings();
     let total = (cases.len() * classes.len() * (1 + options.confirm_seeds.len())) as u64;
-    let bar = ProgressBar::new(total);
+    let bar = crate::progress::bar(total);
     bar.set_style(
         ProgressStyle::with_template(
             "envelope [{bar:40}] {pos}/{len} searches and drives, eta {eta}",
@@ -363,7 +363,7 @@ pub fn run(args: EnvelopeArgs, cancel: &CancelToken) -> Result<()> {
     };
     if let Some(p) = &args.plot {
         ridesim_sim::plot::save(p, &envelope_plot(&env))?;
-        crate::out::eprint(format!("ridesim: wrote plot {}", p.display()));
+        crate::out::status(format!("ridesim: wrote plot {}", p.display()));
     }
     match args.format {
         EnvelopeFormat::Table => crate::out::print(table(&env))?,
@@ -371,7 +371,7 @@ pub fn run(args: EnvelopeArgs, cancel: &CancelToken) -> Result<()> {
             crate::out::print_data(format!("{}\n", serde_json::to_string_pretty(&env)?).as_bytes())?
         }
     }
-    crate::out::eprint(format!(
+    crate::out::status(format!(
         "ridesim: {} cells ({} spectral solutions, {:.1} M time steps) in {:.1} s on {} thread(s)",
         env.cells.len(),
         env.spectral_evaluations,

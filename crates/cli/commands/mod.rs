@@ -2,6 +2,7 @@
 
 pub mod common;
 pub mod compare;
+pub mod docs;
 pub mod drive;
 pub mod envelope;
 pub mod inspect;

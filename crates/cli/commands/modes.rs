@@ -150,7 +150,7 @@ pub fn run(args: ModesArgs) -> Result<()> {
     let results = analyse(&cases, options)?;
     if let Some(path) = &args.heatmap {
         ridesim_sim::plot::save(path, &heatmap(&results, options.tire_damping))?;
-        crate::out::eprint(format!("ridesim: wrote heatmap {}", path.display()));
+        crate::out::status(format!("ridesim: wrote heatmap {}", path.display()));
     }
     match args.format {
         OutputFormat::Table => crate::out::print(table(&results)),
