@@ -84,6 +84,19 @@ pub fn print_data(bytes: &[u8]) -> anyhow::Result<()> {
     }
 }
 
+/// Copies everything `reader` yields to stdout and flushes (a file of any size, streamed).
+///
+/// # Errors
+/// As [`print_data`]; a read error of `reader`.
+pub fn copy_to_stdout(reader: &mut impl io::Read) -> anyhow::Result<()> {
+    let mut out = io::stdout().lock();
+    match io::copy(reader, &mut out).and_then(|_| out.flush()) {
+        Ok(()) => Ok(()),
+        Err(e) if e.kind() == io::ErrorKind::BrokenPipe => Err(StdoutClosed.into()),
+        Err(e) => Err(anyhow::Error::new(e).context("cannot write to standard output")),
+    }
+}
+
 /// Writes readable text to stdout (control characters escaped, see [`escape_text`]).
 ///
 /// # Errors

@@ -52,7 +52,10 @@ fn render(cmd: &clap::Command) -> Result<Vec<u8>> {
 /// Every page: (file name, roff) for the command and, recursively, its subcommands, each named
 /// `ridesim-<sub>[-<subsub>]`.
 fn pages(cmd: &clap::Command, name: &str, out: &mut Vec<(String, Vec<u8>)>) -> Result<()> {
-    let named = cmd.clone().name(name.to_string()).bin_name(name.replace('-', " "));
+    let named = cmd
+        .clone()
+        .name(name.to_string())
+        .bin_name(name.replace('-', " "));
     out.push((format!("{name}.1"), render(&named)?));
     for sub in cmd.get_subcommands().filter(|s| s.get_name() != "help") {
         pages(sub, &format!("{name}-{}", sub.get_name()), out)?;

@@ -6,7 +6,7 @@ use super::common::{RecordArgs, RoadOptions, SimOptions};
 use crate::Interrupted;
 use crate::progress::Progress;
 use anyhow::{Context, Result, bail};
-use clap::Args;
+use clap::{Args, ValueEnum};
 use ridesim_model::Wheel;
 use ridesim_sim::{
     CancelToken, Drive, DriveLength, DriveOutcome, McapRecording, Observers, TimeseriesWriter,
@@ -15,6 +15,15 @@ use ridesim_sim::{
 use ridesim_solver::{BodySummary, DriveSummary, Observer};
 use std::fmt::Write as _;
 use std::path::PathBuf;
+
+/// Output format of `ridesim drive` on stdout.
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
+pub enum DriveFormat {
+    /// The readable table.
+    Table,
+    /// The summary JSON (the document `--summary-json` writes).
+    Json,
+}
 
 /// Arguments of `ridesim drive`.
 #[derive(Args, Debug)]
@@ -44,9 +53,12 @@ pub struct DriveArgs {
     /// Solver options.
     #[command(flatten)]
     pub sim: SimOptions,
-    /// Write the summary as JSON to this file.
+    /// Write the summary as JSON to this file (`-`: to standard output, instead of the table).
     #[arg(long)]
     pub summary_json: Option<PathBuf>,
+    /// What to print on stdout: the readable table, or the summary JSON [default: table].
+    #[arg(long, value_enum)]
+    pub format: Option<DriveFormat>,
     /// Also compute the frequency-domain expectation (linear model) and print it beside the simulation.
     #[arg(long)]
     pub spectral: bool,
@@ -55,8 +67,59 @@ pub struct DriveArgs {
     pub record: RecordArgs,
 }
 
+/// The one output that goes to standard output, if any: `--summary-json -`, `--timeseries -`,
+/// `--mcap -` or `--format json`, by flag; two of them are refused.
+fn stdout_output(args: &DriveArgs) -> Result<Option<&'static str>> {
+    let dash = |p: &Option<PathBuf>| p.as_deref().is_some_and(crate::out::is_stdout);
+    let named: Vec<&'static str> = [
+        (dash(&args.summary_json), "--summary-json -"),
+        (dash(&args.record.timeseries), "--timeseries -"),
+        (dash(&args.record.mcap), "--mcap -"),
+        (args.format == Some(DriveFormat::Json), "--format json"),
+    ]
+    .into_iter()
+    .filter_map(|(on, flag)| on.then_some(flag))
+    .collect();
+    match named[..] {
+        [] => Ok(None),
+        [one] => Ok(Some(one)),
+        [a, b, ..] => bail!("{a} and {b} both write to standard output: give one of them a file"),
+    }
+}
+
+/// `--mcap -`: the recording is made in a registered temporary file (the recorder needs a
+/// seekable file) and copied to stdout at the end.
+struct McapToStdout {
+    path: PathBuf,
+    _guard: ridesim_sim::TemporaryGuard,
+}
+
+impl McapToStdout {
+    fn new(cancel: &CancelToken) -> Self {
+        let path = std::env::temp_dir().join(format!("ridesim-{}.mcap", std::process::id()));
+        let _guard = cancel.track_temporary(&path);
+        McapToStdout { path, _guard }
+    }
+
+    fn copy(&self) -> Result<()> {
+        let mut f = std::fs::File::open(&self.path)
+            .with_context(|| format!("cannot read back {}", self.path.display()))?;
+        crate::out::copy_to_stdout(&mut f)
+    }
+}
+
+impl Drop for McapToStdout {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.path);
+    }
+}
+
 /// Runs the command.
 pub fn run(args: DriveArgs, cancel: &CancelToken) -> Result<()> {
+    let on_stdout = stdout_output(&args)?;
+    if on_stdout == Some("--mcap -") {
+        crate::out::check_binary_stdout("--mcap", "an MCAP recording")?;
+    }
     let scenarios: Vec<i64> = args.scenario.into_iter().collect();
     let case = select_cases(
         &scenarios,
@@ -108,29 +171,49 @@ pub fn run(args: DriveArgs, cancel: &CancelToken) -> Result<()> {
     ]
     .into_iter()
     .flatten()
+    .filter(|p| !crate::out::is_stdout(p))
     .collect();
     super::common::check_outputs(&outputs, &inputs)?;
-    if let Some(p) = &args.summary_json {
+    if let Some(p) = args
+        .summary_json
+        .as_deref()
+        .filter(|p| !crate::out::is_stdout(p))
+    {
         output::check_output_folder(p)?;
     }
     let profile = drive.profile()?;
+    let mcap_stdout = (on_stdout == Some("--mcap -")).then(|| McapToStdout::new(cancel));
     let mut recorder = args
         .record
         .recording()
-        .map(|o| McapRecording::start(&o, &drive, &profile, Some(cancel)))
+        .map(|mut o| {
+            if let Some(m) = &mcap_stdout {
+                o.path = m.path.clone();
+                o.overwrite = true;
+            }
+            McapRecording::start(&o, &drive, &profile, Some(cancel))
+        })
         .transpose()?;
     let mut series = args
         .record
         .timeseries
         .as_ref()
         .map(|p| {
-            TimeseriesWriter::create(
-                p,
-                drive.settings.dt_s,
-                args.record.record_rate_hz,
-                args.record.force,
-                Some(cancel),
-            )
+            if crate::out::is_stdout(p) {
+                TimeseriesWriter::to_stream(
+                    Box::new(std::io::stdout()),
+                    drive.settings.dt_s,
+                    args.record.record_rate_hz,
+                )
+            } else {
+                TimeseriesWriter::create(
+                    p,
+                    drive.settings.dt_s,
+                    args.record.record_rate_hz,
+                    args.record.force,
+                    Some(cancel),
+                )
+            }
         })
         .transpose()?;
     let mut progress = Progress::steps(drive.steps, "drive");
@@ -169,10 +252,17 @@ pub fn run(args: DriveArgs, cancel: &CancelToken) -> Result<()> {
     if let Some(rec) = recorder {
         rec.finish(&json)?;
     }
+    if let Some(m) = &mcap_stdout {
+        m.copy()?;
+    }
     if let Some(t) = series {
         t.finish()?;
     }
-    if let Some(path) = &args.summary_json {
+    if let Some(path) = args
+        .summary_json
+        .as_deref()
+        .filter(|p| !crate::out::is_stdout(p))
+    {
         let text = serde_json::to_string_pretty(&json)?;
         output::write_file(path, text.as_bytes(), true, Some(cancel))?;
     }
@@ -184,7 +274,14 @@ pub fn run(args: DriveArgs, cancel: &CancelToken) -> Result<()> {
             outcome.steps_done as f64 * drive.settings.dt_s
         ));
     }
-    crate::out::print(table(&drive, &outcome, spectral.as_ref()))?;
+    match on_stdout {
+        // The table only when stdout carries no data.
+        None => crate::out::print(table(&drive, &outcome, spectral.as_ref()))?,
+        Some("--summary-json -" | "--format json") => crate::out::print_data(
+            format!("{}\n", serde_json::to_string_pretty(&json)?).as_bytes(),
+        )?,
+        Some(_) => {}
+    }
     if !outcome.completed() {
         return Err(Interrupted.into());
     }

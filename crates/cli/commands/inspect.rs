@@ -6,7 +6,7 @@
 //! standard input (a pipe: held in memory, at most [`FileCheck::MAX_STREAM_BYTES`]).
 
 use anyhow::{Result, anyhow, bail};
-use clap::Args;
+use clap::{Args, ValueEnum};
 use ridesim_record::{CHECKS, FileCheck, check_file};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -17,9 +17,33 @@ pub struct InspectArgs {
     /// The MCAP file (e.g. written by `ridesim drive --mcap`), or `-` for standard input (a pipe
     /// is read into memory, at most 1 GiB).
     pub file: PathBuf,
-    /// Also list every key of the metadata records.
+    /// Also list every key of the metadata records (the JSON always holds them).
     #[arg(long)]
     pub metadata: bool,
+    /// Output format on stdout.
+    #[arg(long, value_enum, default_value_t = InspectFormat::Table)]
+    pub format: InspectFormat,
+}
+
+/// Output format of `ridesim inspect`.
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
+pub enum InspectFormat {
+    /// The readable report.
+    Table,
+    /// One JSON object: `file`, `ok`, `checks` (what was checked) and every field of the
+    /// check (`size_bytes`, `channels`, `metadata`, `errors`, `warnings`, ...).
+    Json,
+}
+
+/// The JSON report of `ridesim inspect --format json`.
+fn json(path: &Path, c: &FileCheck) -> Result<serde_json::Value> {
+    let mut v = serde_json::to_value(c)?;
+    if let Some(o) = v.as_object_mut() {
+        o.insert("file".into(), path.display().to_string().into());
+        o.insert("ok".into(), c.is_ok().into());
+        o.insert("checks".into(), CHECKS.to_vec().into());
+    }
+    Ok(v)
 }
 
 fn fmt_s(ns: u64) -> String {
@@ -129,7 +153,12 @@ pub fn run(args: InspectArgs) -> Result<()> {
     } else {
         check_file(path).map_err(|e| anyhow!("{e}"))?
     };
-    crate::out::print(render(path, &check, args.metadata))?;
+    match args.format {
+        InspectFormat::Table => crate::out::print(render(path, &check, args.metadata))?,
+        InspectFormat::Json => crate::out::print_data(
+            format!("{}\n", serde_json::to_string_pretty(&json(path, &check)?)?).as_bytes(),
+        )?,
+    }
     if !check.is_ok() {
         bail!(
             "{}: {} check(s) failed, first: {}",

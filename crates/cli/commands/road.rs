@@ -82,10 +82,11 @@ pub struct GenerateArgs {
     /// the paper vehicle's mean track 1.535 m).
     #[arg(long, allow_negative_numbers = true)]
     pub track_m: Option<f64>,
-    /// Output file (.csv or .crg).
+    /// Output file (.csv or .crg), or `-` for standard output (CSV unless --format says
+    /// otherwise; crg-binary only when stdout is not a terminal).
     #[arg(long)]
     pub out: PathBuf,
-    /// Output format (default from the extension: .csv → csv, .crg → crg).
+    /// Output format (default from the extension: .csv → csv, .crg → crg; `-` → csv).
     #[arg(long, value_enum)]
     pub format: Option<ProfileFormat>,
 }
@@ -109,7 +110,7 @@ pub struct AnalyzeArgs {
     #[arg(long)]
     pub plot: Option<PathBuf>,
     /// Also write the Welch spectra as CSV (n_cycles_per_m, left_m3, right_m3, cross_re_m3,
-    /// cross_im_m3, coherency) to this file.
+    /// cross_im_m3, coherency) to this file; `-`: to standard output instead of the report.
     #[arg(long)]
     pub psd_out: Option<PathBuf>,
     /// Track width B, m: the reference coherence column (default 1.535) and, for a .crg file,
@@ -153,6 +154,9 @@ fn format_of(path: &Path, format: Option<ProfileFormat>) -> Result<ProfileFormat
     if let Some(f) = format {
         return Ok(f);
     }
+    if crate::out::is_stdout(path) {
+        return Ok(ProfileFormat::Csv);
+    }
     match path
         .extension()
         .and_then(|e| e.to_str())
@@ -187,11 +191,17 @@ pub fn describe(spec: &RoadSpec) -> String {
 fn run_generate(args: GenerateArgs) -> Result<()> {
     // Without --road, --class or --gd-n0-m3 the road is class C (RoadOptions::source); the
     // status line says so.
-    if let Some(input) = &args.road.road {
+    let to_stdout = crate::out::is_stdout(&args.out);
+    if let Some(input) = &args.road.road
+        && !to_stdout
+    {
         ridesim_sim::output::ensure_not_input(&args.out, std::slice::from_ref(input))?;
     }
     let defaulted = !args.road.names_a_road();
     let format = format_of(&args.out, args.format)?;
+    if to_stdout && format == ProfileFormat::CrgBinary {
+        crate::out::check_binary_stdout("--out", "an OpenCRG binary profile")?;
+    }
     let track_m = track_or_default(args.track_m)?;
     let spec = match args.road.source(true)? {
         RoadSource::Generator { spec, .. } => spec,
@@ -233,11 +243,19 @@ fn run_generate(args: GenerateArgs) -> Result<()> {
             profile.to_opencrg(track_m, f, &comment)?
         }
     };
-    write_atomic(&args.out, &bytes)?;
+    if to_stdout {
+        crate::out::print_data(&bytes)?;
+    } else {
+        write_atomic(&args.out, &bytes)?;
+    }
     let rms = |z: &[f64]| (z.iter().map(|v| v * v).sum::<f64>() / z.len() as f64).sqrt();
     let status = format!(
-        "wrote {}: {}, {} samples over {} m at dx {} m, seed {}, {} coherence (B = {track_m} m), {} amplitudes; RMS left {:.2} mm, right {:.2} mm (target {:.2} mm in the band)",
-        shown(&args.out),
+        "ridesim: wrote {}: {}, {} samples over {} m at dx {} m, seed {}, {} coherence (B = {track_m} m), {} amplitudes; RMS left {:.2} mm, right {:.2} mm (target {:.2} mm in the band)",
+        if to_stdout {
+            "standard output".to_string()
+        } else {
+            shown(&args.out)
+        },
         describe(&spec),
         profile.len(),
         profile.length_m(),
@@ -249,20 +267,30 @@ fn run_generate(args: GenerateArgs) -> Result<()> {
         rms(&profile.right_m) * 1e3,
         spec.band_variance_m2().sqrt() * 1e3,
     );
-    // On stdout for now (scripts read it); a closed stdout is not an error once the file is
-    // written.
+    // A status line: on stderr (stdout is for data), silenced by --quiet.
     let note = if defaulted {
         " (no road named: class C, the default)"
     } else {
         ""
     };
-    emit(&format!("{status}{note}\n"))
+    crate::out::status(format!("{status}{note}"));
+    Ok(())
 }
 
 fn run_analyze(args: AnalyzeArgs) -> Result<()> {
     // An output must never be the profile it analyses.
     for out in [&args.plot, &args.psd_out].into_iter().flatten() {
-        ridesim_sim::output::ensure_not_input(out, std::slice::from_ref(&args.file))?;
+        if !crate::out::is_stdout(out) {
+            ridesim_sim::output::ensure_not_input(out, std::slice::from_ref(&args.file))?;
+        }
+    }
+    if args.psd_out.as_deref().is_some_and(crate::out::is_stdout)
+        && args.format == AnalyzeFormat::Json
+    {
+        bail!("--psd-out - and --format json both write to standard output: give --psd-out a file");
+    }
+    if args.plot.as_deref().is_some_and(crate::out::is_stdout) {
+        bail!("--plot -: a plot is written to a file (.svg or .png), not to standard output");
     }
     let track_m = track_or_default(args.track_m)?;
     let model: CoherenceModel = args.coherence.parse()?;
@@ -290,11 +318,15 @@ fn run_analyze(args: AnalyzeArgs) -> Result<()> {
     if let Some(path) = &args.plot {
         let fig = PsdFigure::new(&a, &args.file.display().to_string());
         ridesim_sim::plot::save(path, &fig)?;
-        crate::out::eprint(format!("ridesim: wrote PSD plot {}", shown(path)));
+        crate::out::status(format!("ridesim: wrote PSD plot {}", shown(path)));
     }
     if let Some(path) = &args.psd_out {
+        if crate::out::is_stdout(path) {
+            // The spectra are the data on stdout; the readable report is left out.
+            return crate::out::print_data(&psd_csv(&a)?);
+        }
         write_atomic(path, &psd_csv(&a)?)?;
-        crate::out::eprint(format!("ridesim: wrote PSD table {}", shown(path)));
+        crate::out::status(format!("ridesim: wrote PSD table {}", shown(path)));
     }
     match args.format {
         AnalyzeFormat::Table => emit(&table(&a, &args, model, track_m, &profile))?,

@@ -9,6 +9,7 @@ use crate::output::AtomicFile;
 use crate::record::{Decimator, check_rate};
 use ridesim_model::Wheel;
 use ridesim_solver::{Flow, Observer, ObserverError, StepSample, WkFilter};
+use std::io::Write;
 use std::path::Path;
 
 /// Per-wheel quantities, in column order (each column is `<name>_<wheel>`).
@@ -54,10 +55,32 @@ pub fn columns() -> Vec<String> {
     c
 }
 
+/// Where the rows go: a file written atomically, or a stream (standard output).
+enum Sink {
+    File(AtomicFile),
+    Stream(Box<dyn Write + Send>),
+}
+
+impl Write for Sink {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        match self {
+            Sink::File(f) => f.write(buf),
+            Sink::Stream(w) => w.write(buf),
+        }
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        match self {
+            Sink::File(f) => f.flush(),
+            Sink::Stream(w) => w.flush(),
+        }
+    }
+}
+
 /// Writes the time history of a drive to a CSV file (atomically: nothing at the path until
-/// [`TimeseriesWriter::finish`]).
+/// [`TimeseriesWriter::finish`]) or to a stream ([`TimeseriesWriter::to_stream`]).
 pub struct TimeseriesWriter {
-    csv: csv::Writer<AtomicFile>,
+    csv: csv::Writer<Sink>,
     wk: WkFilter,
     rows: Decimator,
     written: u64,
@@ -83,7 +106,34 @@ impl TimeseriesWriter {
             None => 1.0 / dt_s,
         };
         let file = AtomicFile::create(path, overwrite, cancel)?;
-        let mut csv = csv::Writer::from_writer(file);
+        Self::start(Sink::File(file), path, dt_s, rate)
+    }
+
+    /// As [`TimeseriesWriter::create`], writing the rows to `stream` as they come (e.g.
+    /// standard output: `ridesim drive --timeseries -`); [`TimeseriesWriter::finish`] flushes
+    /// it.
+    ///
+    /// # Errors
+    /// A rate ≤ 0 or above the simulation rate; the header cannot be written.
+    pub fn to_stream(
+        stream: Box<dyn Write + Send>,
+        dt_s: f64,
+        rate_hz: Option<f64>,
+    ) -> SimResult<Self> {
+        let rate = match rate_hz {
+            Some(r) => check_rate("record_rate_hz", r, dt_s)?,
+            None => 1.0 / dt_s,
+        };
+        Self::start(
+            Sink::Stream(stream),
+            Path::new("standard output"),
+            dt_s,
+            rate,
+        )
+    }
+
+    fn start(sink: Sink, path: &Path, dt_s: f64, rate: f64) -> SimResult<Self> {
+        let mut csv = csv::Writer::from_writer(sink);
         csv.write_record(columns()).map_err(|e| csv_err(path, e))?;
         Ok(TimeseriesWriter {
             csv,
@@ -106,27 +156,34 @@ impl TimeseriesWriter {
         self.written
     }
 
-    /// Flushes and renames the file into place.
+    /// Flushes and renames the file into place (a stream: flushes it).
     ///
     /// # Errors
     /// Any write error; no file is then left at the path.
     pub fn finish(self) -> SimResult<()> {
-        let file = self.csv.into_inner().map_err(|e| {
+        let sink = self.csv.into_inner().map_err(|e| {
             let err = e.error();
             SimError::io(
                 "cannot write the time-series file",
                 std::io::Error::new(err.kind(), err.to_string()),
             )
         })?;
-        file.commit()
+        match sink {
+            Sink::File(file) => file.commit(),
+            Sink::Stream(mut w) => w
+                .flush()
+                .map_err(|e| SimError::io("cannot write the time series", e)),
+        }
     }
 }
 
 fn csv_err(path: &Path, e: csv::Error) -> SimError {
-    SimError::io(
-        format!("cannot write output file {}", path.display()),
-        std::io::Error::other(e.to_string()),
-    )
+    let text = e.to_string();
+    let io = match e.into_kind() {
+        csv::ErrorKind::Io(io) => io,
+        _ => std::io::Error::other(text),
+    };
+    SimError::io(format!("cannot write output file {}", path.display()), io)
 }
 
 impl Observer for TimeseriesWriter {
