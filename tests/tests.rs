@@ -31,3 +31,6 @@ mod hostile_mcap;
 mod hostile_cli;
 // Seeded mutation fuzz of vehicle, tire and model-rung JSON (no panic, physical results).
 mod json_mutations;
+// Command-line conventions: --quiet, --threads, `-` for stdout, --format json, completions,
+// man pages, exit codes (issue 14).
+mod cli_conventions;
