@@ -396,7 +396,11 @@ fn completions_and_man_pages_come_from_the_parser() {
     }
     let drive = std::fs::read_to_string(man.join("ridesim-drive.1")).unwrap();
     assert!(drive.contains(".TH ridesim-drive 1"), "{}", &drive[..300]);
-    assert!(drive.contains(env!("CARGO_PKG_VERSION")), "{}", &drive[..300]);
+    assert!(
+        drive.contains(env!("CARGO_PKG_VERSION")),
+        "{}",
+        &drive[..300]
+    );
     assert!(drive.contains("summary\\-json"));
     // Existing pages are replaced only with --force.
     std::fs::write(man.join("ridesim.1"), "mine").unwrap();
@@ -494,4 +498,46 @@ fn exit_codes_are_0_1_2_and_130() {
     assert_eq!(done.status.code(), Some(130), "{stderr}");
     assert!(stderr.contains("interrupted"), "{stderr}");
     assert!(!out.exists());
+}
+
+#[test]
+fn data_streamed_to_a_closed_or_full_stdout_ends_cleanly() {
+    let dir = scratch("conventions_closed_stdout");
+    for a in [
+        &["drive", "--length-m", "2000", "--timeseries", "-"][..],
+        &["drive", "--length-m", "200", "--mcap", "-"],
+        &["drive", "--length-m", "200", "--format", "json"],
+        &["road", "generate", "--out", "-"],
+    ] {
+        // A reader that has gone: exit 141, quietly, no file left behind.
+        let (reader, writer) = std::io::pipe().unwrap();
+        drop(reader);
+        let out = Command::new(env!("CARGO_BIN_EXE_ridesim"))
+            .args(a)
+            .current_dir(&dir)
+            .stdout(writer)
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(141), "{a:?}: {stderr}");
+        assert!(
+            !stderr.contains("panicked") && !stderr.contains("error"),
+            "{a:?}: {stderr}"
+        );
+        // A full stdout: one line, exit 1.
+        let full = std::fs::OpenOptions::new()
+            .write(true)
+            .open("/dev/full")
+            .unwrap();
+        let out = Command::new(env!("CARGO_BIN_EXE_ridesim"))
+            .args(a)
+            .current_dir(&dir)
+            .stdout(full)
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{a:?}: {stderr}");
+        assert_eq!(stderr.lines().count(), 1, "{a:?}: {stderr}");
+        assert!(names(&dir).is_empty(), "{a:?}: {:?}", names(&dir));
+    }
 }

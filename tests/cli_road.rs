@@ -14,7 +14,7 @@ fn generate_class_c_then_analyze_says_class_c() {
     let csv = dir.join("c.csv");
     let run = ridesim(&["road", "generate", "--class", "C", "--out", s(&csv)]);
     assert_eq!(run.code, 0, "{}", run.stderr);
-    assert!(run.stdout.contains("class C"), "{}", run.stdout);
+    assert!(run.stderr.contains("class C"), "{}", run.stderr);
     let text = std::fs::read_to_string(&csv).unwrap();
     assert!(text.starts_with("s_m,left_m,right_m\n0,"));
     assert_eq!(text.lines().count(), 1 + 40_001); // 2000 m at 0.05 m

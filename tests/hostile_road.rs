@@ -375,7 +375,7 @@ fn generate_defaults_to_class_c_and_survives_a_closed_stdout() {
     // No road named: class C (as the help says), byte for byte the same as --class C.
     let run = ridesim(&["road", "generate", "--length-m", "100", "--out", &s(&out)]);
     assert_eq!(run.code, 0, "{}", run.stderr);
-    assert!(run.stdout.contains("class C"), "{}", run.stdout);
+    assert!(run.stderr.contains("class C"), "{}", run.stderr);
     let implicit = std::fs::read(&out).unwrap();
     let explicit = dir.join("explicit.csv");
     let run = ridesim(&[
@@ -402,7 +402,7 @@ fn generate_defaults_to_class_c_and_survives_a_closed_stdout() {
         &s(&out),
     ]);
     assert_eq!(run.code, 0, "{}", run.stderr);
-    assert!(run.stdout.contains("Gd(n0) = 4.0000e-4"), "{}", run.stdout);
+    assert!(run.stderr.contains("Gd(n0) = 4.0000e-4"), "{}", run.stderr);
     // A closed stdout: the file is written, no panic, success.
     let (reader, writer) = std::io::pipe().unwrap();
     drop(reader);
