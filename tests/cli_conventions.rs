@@ -541,3 +541,63 @@ fn data_streamed_to_a_closed_or_full_stdout_ends_cleanly() {
         assert!(names(&dir).is_empty(), "{a:?}: {:?}", names(&dir));
     }
 }
+
+#[test]
+fn plots_go_to_stdout_as_svg_or_png() {
+    let dir = scratch("conventions_plots");
+    let run = ridesim_in(&dir, &["modes", "--heatmap", "-"]);
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    assert!(
+        run.stdout.starts_with("<svg"),
+        "the SVG alone: {}",
+        &run.stdout[..80]
+    );
+    assert!(
+        !run.stdout.contains("Scenario 1"),
+        "no table after the image"
+    );
+    let png = Command::new(env!("CARGO_BIN_EXE_ridesim"))
+        .args([
+            "modes",
+            "--scenario",
+            "1",
+            "--heatmap",
+            "-",
+            "--image-format",
+            "png",
+        ])
+        .current_dir(&dir)
+        .output()
+        .unwrap();
+    assert!(
+        png.status.success(),
+        "{}",
+        String::from_utf8_lossy(&png.stderr)
+    );
+    assert!(png.stdout.starts_with(b"\x89PNG\r\n\x1a\n"));
+    let csv = dir.join("c.csv");
+    assert_eq!(
+        ridesim(&[
+            "-q",
+            "road",
+            "generate",
+            "--length-m",
+            "500",
+            "--out",
+            s(&csv)
+        ])
+        .code,
+        0
+    );
+    let run = ridesim_in(&dir, &["road", "analyze", "c.csv", "--plot", "-"]);
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    assert!(run.stdout.starts_with("<svg"));
+    let run = ridesim_in(&dir, &["modes", "--heatmap", "-", "--format", "csv"]);
+    assert_bad_input(&run, &["both write to standard output"]);
+    let run = ridesim_in(
+        &dir,
+        &["road", "analyze", "c.csv", "--plot", "-", "--psd-out", "-"],
+    );
+    assert_bad_input(&run, &["both write to standard output"]);
+    assert_eq!(names(&dir), ["c.csv"]);
+}

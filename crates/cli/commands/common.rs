@@ -307,3 +307,67 @@ impl RecordArgs {
         })
     }
 }
+
+/// Image format of a plot written to `-` (standard output); a file takes its format from its
+/// extension.
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq, Default)]
+pub enum ImageFormat {
+    /// Scalable vector graphics (text).
+    #[default]
+    Svg,
+    /// Portable network graphics (binary: only when stdout is not a terminal).
+    Png,
+}
+
+/// Checks a plot output before the work: `-` (stdout: PNG only off a terminal), or a file
+/// with a `.svg` or `.png` extension in an existing folder that is not one of `inputs`.
+///
+/// # Errors
+/// As above, naming `flag`.
+pub fn check_plot_output(
+    flag: &str,
+    path: &Path,
+    format: ImageFormat,
+    inputs: &[PathBuf],
+) -> Result<()> {
+    if crate::out::is_stdout(path) {
+        if format == ImageFormat::Png {
+            crate::out::check_binary_stdout(flag, "a PNG image")?;
+        }
+        return Ok(());
+    }
+    check_outputs(&[path], inputs)?;
+    ridesim_sim::output::check_output_folder(path)?;
+    ridesim_sim::plot::format_of(path)?;
+    Ok(())
+}
+
+/// Draws `fig` to `path`, or for `-` to stdout in `format` (through a registered temporary
+/// file, removed at the end). Returns whether it went to stdout.
+///
+/// # Errors
+/// A drawing or write error.
+pub fn save_plot(
+    path: &Path,
+    fig: &impl ridesim_sim::plot::Figure,
+    format: ImageFormat,
+) -> Result<bool> {
+    if !crate::out::is_stdout(path) {
+        ridesim_sim::plot::save(path, fig)?;
+        return Ok(false);
+    }
+    let ext = match format {
+        ImageFormat::Svg => "svg",
+        ImageFormat::Png => "png",
+    };
+    let temp = std::env::temp_dir().join(format!("ridesim-{}-plot.{ext}", std::process::id()));
+    let token = ridesim_sim::CancelToken::new();
+    let _guard = token.track_temporary(&temp);
+    let result = (|| -> Result<()> {
+        ridesim_sim::plot::save(&temp, fig)?;
+        let mut f = std::fs::File::open(&temp)?;
+        crate::out::copy_to_stdout(&mut f)
+    })();
+    let _ = std::fs::remove_file(&temp);
+    result.map(|()| true)
+}

@@ -3,7 +3,9 @@
 //! threshold, confirmed by drives at that speed. Parsing and rendering only: the search is
 //! `ridesim_sim::envelope`.
 
-use super::common::{SimOptions, parse_seed, refuse_duplicates};
+use super::common::{
+    ImageFormat, SimOptions, check_plot_output, parse_seed, refuse_duplicates, save_plot,
+};
 use crate::Interrupted;
 use anyhow::Result;
 use clap::{Args, ValueEnum};
@@ -85,9 +87,12 @@ pub struct EnvelopeArgs {
     #[arg(long, value_enum, default_value_t = EnvelopeFormat::Table)]
     pub format: EnvelopeFormat,
     /// Also draw the envelope (safe speed per class, one line per tire set) to this .svg or
-    /// .png file.
+    /// .png file; `-`: to standard output instead of the table (see --image-format).
     #[arg(long, value_name = "FILE")]
     pub plot: Option<PathBuf>,
+    /// Image format of `--plot -` (a file's comes from its extension).
+    #[arg(long, value_enum, default_value_t = ImageFormat::Svg)]
+    pub image_format: ImageFormat,
 }
 
 /// The tire sets of `--scenarios`, `--tires` and `--vehicle`, labelled as `ridesim compare`
@@ -330,9 +335,12 @@ pub fn run(args: EnvelopeArgs, cancel: &CancelToken) -> Result<()> {
     if let Some(p) = &args.plot {
         let models = [args.model.clone()];
         let inputs = super::common::input_files(args.vehicle.as_deref(), &args.tires, &[], &models);
-        super::common::check_outputs(&[p.as_path()], &inputs)?;
-        ridesim_sim::output::check_output_folder(p)?;
-        ridesim_sim::plot::format_of(p)?;
+        check_plot_output("--plot", p, args.image_format, &inputs)?;
+        if crate::out::is_stdout(p) && args.format == EnvelopeFormat::Json {
+            anyhow::bail!(
+                "--plot - and --format json both write to standard output: give --plot a file"
+            );
+        }
     }
     let settings = args.sim.settings();
     let total = (cases.len() * classes.len() * (1 + options.confirm_seeds.len())) as u64;
@@ -361,11 +369,16 @@ pub fn run(args: EnvelopeArgs, cancel: &CancelToken) -> Result<()> {
         }
         r => r?,
     };
+    let mut plot_on_stdout = false;
     if let Some(p) = &args.plot {
-        ridesim_sim::plot::save(p, &envelope_plot(&env))?;
-        crate::out::status(format!("ridesim: wrote plot {}", p.display()));
+        plot_on_stdout = save_plot(p, &envelope_plot(&env), args.image_format)?;
+        if !plot_on_stdout {
+            crate::out::status(format!("ridesim: wrote plot {}", p.display()));
+        }
     }
     match args.format {
+        // The plot is the data on stdout: no table.
+        EnvelopeFormat::Table if plot_on_stdout => {}
         EnvelopeFormat::Table => crate::out::print(table(&env))?,
         EnvelopeFormat::Json => {
             crate::out::print_data(format!("{}\n", serde_json::to_string_pretty(&env)?).as_bytes())?

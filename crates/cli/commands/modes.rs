@@ -2,7 +2,8 @@
 //! the paper's 12 tire scenarios (default) or a custom case; table, JSON or CSV, and the
 //! paper's Fig. 4 heatmap.
 
-use anyhow::Result;
+use super::common::{ImageFormat, check_plot_output, save_plot};
+use anyhow::{Result, bail};
 use clap::{Args, ValueEnum};
 use ridesim_model::ModelOptions;
 use ridesim_sim::modal::{CaseModes, analyse, heatmap, scenario_key};
@@ -44,9 +45,13 @@ pub struct ModesArgs {
     /// Output format.
     #[arg(long, value_enum, default_value_t = OutputFormat::Table)]
     pub format: OutputFormat,
-    /// Also draw the frequency heatmap (modes × scenarios) to this .svg or .png file.
+    /// Also draw the frequency heatmap (modes × scenarios) to this .svg or .png file; `-`:
+    /// to standard output instead of the table (see --image-format).
     #[arg(long)]
     pub heatmap: Option<PathBuf>,
+    /// Image format of `--heatmap -` (a file's comes from its extension).
+    #[arg(long, value_enum, default_value_t = ImageFormat::Svg)]
+    pub image_format: ImageFormat,
 }
 
 /// The readable table.
@@ -136,9 +141,17 @@ pub fn run(args: ModesArgs) -> Result<()> {
     if let Some(path) = &args.heatmap {
         let tires: Vec<String> = args.tires.iter().cloned().collect();
         let inputs = super::common::input_files(args.vehicle.as_deref(), &tires, &[], &[]);
-        super::common::check_outputs(&[path.as_path()], &inputs)?;
-        ridesim_sim::output::check_output_folder(path)?;
-        ridesim_sim::plot::format_of(path)?;
+        check_plot_output("--heatmap", path, args.image_format, &inputs)?;
+        if crate::out::is_stdout(path) && args.format != OutputFormat::Table {
+            bail!(
+                "--heatmap - and --format {} both write to standard output: give --heatmap a file",
+                if args.format == OutputFormat::Json {
+                    "json"
+                } else {
+                    "csv"
+                }
+            );
+        }
     }
     let cases = select_cases(
         &args.scenario,
@@ -149,7 +162,11 @@ pub fn run(args: ModesArgs) -> Result<()> {
     let options = ModelOptions::with_tire_damping(!args.no_tire_damping);
     let results = analyse(&cases, options)?;
     if let Some(path) = &args.heatmap {
-        ridesim_sim::plot::save(path, &heatmap(&results, options.tire_damping))?;
+        let fig = heatmap(&results, options.tire_damping);
+        if save_plot(path, &fig, args.image_format)? {
+            // The heatmap is the data on stdout: no table.
+            return Ok(());
+        }
         crate::out::status(format!("ridesim: wrote heatmap {}", path.display()));
     }
     match args.format {

@@ -1,7 +1,7 @@
 //! `ridesim road`: generate ISO 8608 two-track road profiles (CSV or ASAM OpenCRG) and analyse
 //! profiles (estimated class, Gd(n0), waviness, RMS, IRI, left/right coherence, PSD plot).
 
-use super::common::RoadOptions;
+use super::common::{ImageFormat, RoadOptions, check_plot_output, save_plot};
 use anyhow::{Context, Result, bail};
 use clap::{Args, Subcommand, ValueEnum};
 use ridesim_road::{
@@ -106,9 +106,13 @@ pub struct AnalyzeArgs {
     /// Profile CSV with columns s_m,left_m,right_m (uniform spacing), or an OpenCRG .crg road
     /// (wheel paths at v = ±track/2 with --track-m, else its two long sections).
     pub file: PathBuf,
-    /// Draw the estimated PSD against the ISO 8608 class bands to this .svg or .png file.
+    /// Draw the estimated PSD against the ISO 8608 class bands to this .svg or .png file; `-`:
+    /// to standard output instead of the report (see --image-format).
     #[arg(long)]
     pub plot: Option<PathBuf>,
+    /// Image format of `--plot -` (a file's comes from its extension).
+    #[arg(long, value_enum, default_value_t = ImageFormat::Svg)]
+    pub image_format: ImageFormat,
     /// Also write the Welch spectra as CSV (n_cycles_per_m, left_m3, right_m3, cross_re_m3,
     /// cross_im_m3, coherency) to this file; `-`: to standard output instead of the report.
     #[arg(long)]
@@ -289,8 +293,30 @@ fn run_analyze(args: AnalyzeArgs) -> Result<()> {
     {
         bail!("--psd-out - and --format json both write to standard output: give --psd-out a file");
     }
-    if args.plot.as_deref().is_some_and(crate::out::is_stdout) {
-        bail!("--plot -: a plot is written to a file (.svg or .png), not to standard output");
+    if let Some(p) = &args.plot {
+        check_plot_output(
+            "--plot",
+            p,
+            args.image_format,
+            std::slice::from_ref(&args.file),
+        )?;
+    }
+    let dashes = [args.plot.as_deref(), args.psd_out.as_deref()]
+        .into_iter()
+        .flatten()
+        .filter(|p| crate::out::is_stdout(p))
+        .count();
+    if args.plot.as_deref().is_some_and(crate::out::is_stdout)
+        && (dashes > 1 || args.format == AnalyzeFormat::Json)
+    {
+        bail!(
+            "--plot - and {} both write to standard output: give --plot a file",
+            if dashes > 1 {
+                "--psd-out -"
+            } else {
+                "--format json"
+            }
+        );
     }
     let track_m = track_or_default(args.track_m)?;
     let model: CoherenceModel = args.coherence.parse()?;
@@ -317,7 +343,10 @@ fn run_analyze(args: AnalyzeArgs) -> Result<()> {
     let a = analyze(&profile, &options).with_context(|| what.clone())?;
     if let Some(path) = &args.plot {
         let fig = PsdFigure::new(&a, &args.file.display().to_string());
-        ridesim_sim::plot::save(path, &fig)?;
+        if save_plot(path, &fig, args.image_format)? {
+            // The plot is the data on stdout: no report.
+            return Ok(());
+        }
         crate::out::status(format!("ridesim: wrote PSD plot {}", shown(path)));
     }
     if let Some(path) = &args.psd_out {
