@@ -191,6 +191,16 @@ fn dash_is_standard_output_and_never_a_file_named_dash() {
         run.stdout
     );
     assert_eq!(names(&dir), ["c.csv"]);
+    // Folders are never stdout: refused, and no folder named `-`.
+    assert_bad_input(
+        &ridesim_in(&dir, &["compare", "--out", "-"]),
+        &["--out -", "folder"],
+    );
+    assert_bad_input(
+        &ridesim_in(&dir, &["man", "--out", "-"]),
+        &["--out -", "folder"],
+    );
+    assert_eq!(names(&dir), ["c.csv"]);
 }
 
 #[test]

@@ -168,6 +168,11 @@ fn interrupted(staged: StagedDir) -> anyhow::Error {
 
 /// Runs the command.
 pub fn run(args: CompareArgs, cancel: &CancelToken) -> Result<()> {
+    if crate::out::is_stdout(&args.out) {
+        bail!(
+            "--out -: the report is a folder (report.md, summary.json, plots), not a stream; give a folder name (name it ./- to mean a folder called -)"
+        );
+    }
     let study = study(&args)?;
     let inputs = super::common::input_files(
         args.vehicle.as_deref(),

@@ -2,7 +2,7 @@
 //! completion scripts and the man pages, generated from the same clap definition as the
 //! parser, so they never drift from the flags.
 
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, bail};
 use clap::{Args, CommandFactory};
 use clap_complete::Shell;
 use ridesim_sim::output::write_file;
@@ -74,6 +74,11 @@ pub fn man(args: ManArgs) -> Result<()> {
     let Some(dir) = args.out else {
         return crate::out::print_data(&render(&cmd)?);
     };
+    if crate::out::is_stdout(&dir) {
+        bail!(
+            "--out -: the pages go into a folder; without --out, `ridesim man` prints ridesim.1 to standard output"
+        );
+    }
     let mut all = Vec::new();
     pages(&cmd, "ridesim", &mut all)?;
     std::fs::create_dir_all(&dir)
