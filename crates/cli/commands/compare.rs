@@ -168,6 +168,11 @@ fn interrupted(staged: StagedDir) -> anyhow::Error {
 
 /// Runs the command.
 pub fn run(args: CompareArgs, cancel: &CancelToken) -> Result<()> {
+    if crate::out::is_stdout(&args.out) {
+        bail!(
+            "--out -: the report is a folder (report.md, summary.json, plots), not a stream; give a folder name (name it ./- to mean a folder called -)"
+        );
+    }
     let study = study(&args)?;
     let inputs = super::common::input_files(
         args.vehicle.as_deref(),
@@ -207,7 +212,7 @@ pub fn run(args: CompareArgs, cancel: &CancelToken) -> Result<()> {
     if sweep.runs.is_empty() {
         bail!("the study had no runs");
     }
-    crate::out::eprint(format!(
+    crate::out::status(format!(
         "ridesim: {} runs in {:.1} s on {} thread(s); report in {}",
         sweep.runs.len(),
         sweep.elapsed_s,
