@@ -88,6 +88,9 @@ fn uniform_half_width(gamma: f64) -> f64 {
 /// Xoshiro256++ seeded with `spec.seed` through `seed_from_u64`, drawn line by line in
 /// increasing k (left, then independent), so a seed is reproducible on every machine.
 ///
+/// A smooth spec ([`RoadSpec::smooth`]) gives zero tracks without drawing a random number;
+/// the spec's events ([`crate::RoadEvent`]) are then added to the sampled tracks.
+///
 /// # Errors
 /// Any [`RoadSpec::validate`] error; `track_m` not positive and finite; a generated height
 /// that is not finite or beyond ±[`crate::MAX_ABS_HEIGHT_M`] (an extreme spec within the
@@ -95,6 +98,41 @@ fn uniform_half_width(gamma: f64) -> f64 {
 pub fn generate(spec: &RoadSpec, track_m: f64) -> RoadResult<TwoTrackProfile> {
     spec.validate()?;
     positive("track_m", track_m, "m")?;
+    let (mut left_m, mut right_m) = if spec.smooth {
+        let n = spec.samples();
+        (vec![0.0; n], vec![0.0; n])
+    } else {
+        random_tracks(spec, track_m)?
+    };
+    // Events are added to the sampled random profile, which they leave bit for bit as it is.
+    crate::events::add_events(&spec.events, spec.dx_m, &mut left_m, &mut right_m);
+    // The limits of `validate` keep every line finite, but not every road sensible: no spec
+    // may give a NaN or absurd height.
+    for (side, z) in [("left", &left_m), ("right", &right_m)] {
+        if let Some(i) = z
+            .iter()
+            .position(|v| !(v.is_finite() && v.abs() <= MAX_ABS_HEIGHT_M))
+        {
+            return Err(RoadError::Inconsistent(format!(
+                "generated {side} height {} m at s = {} m is not finite or beyond ±{MAX_ABS_HEIGHT_M} m: gd_n0_m3 = {} m^3, waviness {}, band {}–{} cycles/m give no usable road",
+                num(z[i]),
+                num(i as f64 * spec.dx_m),
+                num(spec.effective_gd_n0_m3()),
+                num(spec.waviness),
+                num(spec.n_min_cycles_per_m),
+                num(spec.n_max_cycles_per_m)
+            )));
+        }
+    }
+    Ok(TwoTrackProfile {
+        dx_m: spec.dx_m,
+        left_m,
+        right_m,
+    })
+}
+
+/// The random (ISO 8608) part of both tracks.
+fn random_tracks(spec: &RoadSpec, track_m: f64) -> RoadResult<(Vec<f64>, Vec<f64>)> {
     let n = spec.samples();
     let m = record_len(spec);
     let dn = 1.0 / (m as f64 * spec.dx_m);
@@ -158,29 +196,7 @@ pub fn generate(spec: &RoadSpec, track_m: f64) -> RoadResult<TwoTrackProfile> {
     }
     let right_m = tracks.pop().unwrap_or_default();
     let left_m = tracks.pop().unwrap_or_default();
-    // The limits of `validate` keep every line finite, but not every road sensible: no spec
-    // may give a NaN or absurd height.
-    for (side, z) in [("left", &left_m), ("right", &right_m)] {
-        if let Some(i) = z
-            .iter()
-            .position(|v| !(v.is_finite() && v.abs() <= MAX_ABS_HEIGHT_M))
-        {
-            return Err(RoadError::Inconsistent(format!(
-                "generated {side} height {} m at s = {} m is not finite or beyond ±{MAX_ABS_HEIGHT_M} m: gd_n0_m3 = {} m^3, waviness {}, band {}–{} cycles/m give no usable road",
-                num(z[i]),
-                num(i as f64 * spec.dx_m),
-                num(spec.effective_gd_n0_m3()),
-                num(spec.waviness),
-                num(spec.n_min_cycles_per_m),
-                num(spec.n_max_cycles_per_m)
-            )));
-        }
-    }
-    Ok(TwoTrackProfile {
-        dx_m: spec.dx_m,
-        left_m,
-        right_m,
-    })
+    Ok((left_m, right_m))
 }
 
 #[cfg(test)]

@@ -11,6 +11,9 @@
 //!   Xoshiro256++; same spec and seed give the same profile.
 //! - **Two tracks.** `Z_R = γ·Z_L + √(1 − γ²)·Z_I` per line, which realises the coherency γ(n)
 //!   of the chosen [`CoherenceModel`] (isotropic `ΩB·K1(ΩB)` by default).
+//! - **Road events.** A bump (1 − cos), a trapezoidal speed hump, a pothole, a step or a
+//!   cleat at a distance on one or both tracks ([`RoadEvent`]), added to the random profile or
+//!   to a smooth road (`"class": "smooth"`).
 //! - **Four wheels.** [`WheelInputs`] streams `Corners<WheelInput>` at the solver's time step,
 //!   the rear axle reading the same profile a wheelbase behind.
 //! - **Analysis.** Welch PSD, ISO class and waviness fits, coherency by octave band and the IRI
@@ -55,6 +58,7 @@ mod class;
 mod coherence;
 mod crg;
 mod error;
+mod events;
 mod generate;
 mod profile;
 mod spec;
@@ -70,6 +74,10 @@ pub use coherence::{AmmonParameters, CoherenceModel, x_k1};
 pub use crg::CrgFormat;
 pub use crg::MAX_GRID_VALUES;
 pub use error::{RoadError, RoadResult};
+pub use events::{
+    MAX_EVENT_HEIGHT_M, MAX_EVENTS, MIN_EVENT_SAMPLES, RoadEvent, Tracks, add_events,
+    validate_events,
+};
 pub use generate::{MIN_CYCLES_OF_N_MIN, enveloping_transfer, fast_fft_len, generate, record_len};
 pub use profile::{MAX_ABS_HEIGHT_M, MAX_DX_M, MAX_READ_SAMPLES, MIN_DX_M, TwoTrackProfile};
 pub use spec::{AmplitudeMode, MAX_ENVELOPING_LENGTH_M, MAX_GD_N0_M3, MAX_SAMPLES, RoadSpec};

@@ -1,9 +1,11 @@
-//! The road specification: what to generate (roughness, band, spacing, length, seed, coherence,
-//! amplitude mode, enveloping). Plain data with serde; every field carries its unit in its name.
+//! The road specification: what to generate (roughness or a smooth road, band, spacing, length,
+//! seed, coherence, amplitude mode, enveloping, discrete road events). Plain data with serde;
+//! every field carries its unit in its name.
 
 use crate::class::{ISO_N_MAX_CYCLES_PER_M, ISO_N_MIN_CYCLES_PER_M, Iso8608Class, N0_CYCLES_PER_M};
 use crate::coherence::CoherenceModel;
 use crate::error::{RoadError, RoadResult, num, positive};
+use crate::events::{RoadEvent, validate_events};
 use crate::profile::{MAX_DX_M, MIN_DX_M};
 use serde::{Deserialize, Deserializer, Serialize};
 use std::fmt;
@@ -123,13 +125,18 @@ fn deserialize_seed<'de, D: Deserializer<'de>>(d: D) -> Result<u64, D::Error> {
     d.deserialize_any(V)
 }
 
-/// A road to generate: ISO 8608 roughness, band, grid, length, seed and two-track coherence.
+/// A road to generate: ISO 8608 roughness, band, grid, length, seed and two-track coherence,
+/// plus discrete road events.
 ///
-/// Give either `class` (uses the class geometric mean Gd(n0)) or `gd_n0_m3`, never both. The
-/// target is the one-sided displacement PSD `Gd(n) = Gd(n0)·(n/n0)^−w`, n0 = 0.1 cycles/m,
-/// between `n_min_cycles_per_m` and `n_max_cycles_per_m` and zero outside (docs/roads.md).
+/// Give either `class` (uses the class geometric mean Gd(n0)) or `gd_n0_m3`, never both; or
+/// `"class": "smooth"` in JSON ([`RoadSpec::smooth`]) for a road without roughness (then the
+/// profile is zero but for its `events`). The target is the one-sided displacement PSD
+/// `Gd(n) = Gd(n0)·(n/n0)^−w`, n0 = 0.1 cycles/m, between `n_min_cycles_per_m` and
+/// `n_max_cycles_per_m` and zero outside (docs/roads.md). Events are added to the sampled
+/// random profile, which they leave otherwise unchanged (the same seed gives the same random
+/// part with or without them).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(from = "RoadSpecJson", into = "RoadSpecJson")]
 pub struct RoadSpec {
     /// ISO 8608 class A–H; sets Gd(n0) to the class geometric mean 16e-6·4^(k−1) m³.
     /// Default none (then `gd_n0_m3` is required).
@@ -171,6 +178,122 @@ pub struct RoadSpec {
     /// none (point contact).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub enveloping_length_m: Option<f64>,
+    /// A smooth road: no random roughness at all, only the events (`"class": "smooth"` in
+    /// JSON). Excludes `class` and `gd_n0_m3`. Default false.
+    pub smooth: bool,
+    /// Discrete road events (bumps, humps, potholes, steps, cleats) added to the sampled
+    /// profile, in order (overlaps add up). Default none. The spectral enveloping
+    /// (`enveloping_length_m`) filters the random part only; a tire footprint filters all.
+    pub events: Vec<RoadEvent>,
+}
+
+/// The `class` field as written in JSON: an ISO 8608 class or `smooth`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum ClassField {
+    Iso(Iso8608Class),
+    Smooth,
+}
+
+impl Serialize for ClassField {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            ClassField::Iso(c) => c.serialize(s),
+            ClassField::Smooth => s.serialize_str("smooth"),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for ClassField {
+    /// From `smooth` or a class letter, case-insensitive.
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let s = String::deserialize(d)?;
+        if s.trim().eq_ignore_ascii_case("smooth") {
+            return Ok(ClassField::Smooth);
+        }
+        s.parse().map(ClassField::Iso).map_err(|e: RoadError| {
+            serde::de::Error::custom(format!("{e}, or smooth for a road without roughness"))
+        })
+    }
+}
+
+/// The JSON form of [`RoadSpec`] (its `class` may be `smooth`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RoadSpecJson {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    class: Option<ClassField>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    gd_n0_m3: Option<f64>,
+    #[serde(default = "default_waviness")]
+    waviness: f64,
+    #[serde(default = "default_n_min")]
+    n_min_cycles_per_m: f64,
+    #[serde(default = "default_n_max")]
+    n_max_cycles_per_m: f64,
+    #[serde(default = "default_dx")]
+    dx_m: f64,
+    #[serde(default = "default_length")]
+    length_m: f64,
+    #[serde(default = "default_seed", deserialize_with = "deserialize_seed")]
+    seed: u64,
+    #[serde(default)]
+    coherence: CoherenceModel,
+    #[serde(default)]
+    amplitudes: AmplitudeMode,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    enveloping_length_m: Option<f64>,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    events: Vec<RoadEvent>,
+}
+
+impl From<RoadSpecJson> for RoadSpec {
+    fn from(j: RoadSpecJson) -> Self {
+        // `"class": "smooth"` together with a class is impossible in JSON (one key); with
+        // gd_n0_m3 it is kept as both, for validate() to refuse.
+        let (class, smooth) = match j.class {
+            Some(ClassField::Iso(c)) => (Some(c), false),
+            Some(ClassField::Smooth) => (None, true),
+            None => (None, false),
+        };
+        RoadSpec {
+            class,
+            gd_n0_m3: j.gd_n0_m3,
+            waviness: j.waviness,
+            n_min_cycles_per_m: j.n_min_cycles_per_m,
+            n_max_cycles_per_m: j.n_max_cycles_per_m,
+            dx_m: j.dx_m,
+            length_m: j.length_m,
+            seed: j.seed,
+            coherence: j.coherence,
+            amplitudes: j.amplitudes,
+            enveloping_length_m: j.enveloping_length_m,
+            smooth,
+            events: j.events,
+        }
+    }
+}
+
+impl From<RoadSpec> for RoadSpecJson {
+    fn from(s: RoadSpec) -> Self {
+        let class = match (s.smooth, s.class) {
+            (true, _) => Some(ClassField::Smooth),
+            (false, c) => c.map(ClassField::Iso),
+        };
+        RoadSpecJson {
+            class,
+            gd_n0_m3: s.gd_n0_m3,
+            waviness: s.waviness,
+            n_min_cycles_per_m: s.n_min_cycles_per_m,
+            n_max_cycles_per_m: s.n_max_cycles_per_m,
+            dx_m: s.dx_m,
+            length_m: s.length_m,
+            seed: s.seed,
+            coherence: s.coherence,
+            amplitudes: s.amplitudes,
+            enveloping_length_m: s.enveloping_length_m,
+            events: s.events,
+        }
+    }
 }
 
 impl RoadSpec {
@@ -189,7 +312,27 @@ impl RoadSpec {
             coherence: CoherenceModel::default(),
             amplitudes: AmplitudeMode::default(),
             enveloping_length_m: None,
+            smooth: false,
+            events: Vec::new(),
         }
+    }
+
+    /// A smooth road (no roughness) of `length_m` sampled every `dx_m`, with `events`.
+    pub fn smooth_road(length_m: f64, dx_m: f64, events: Vec<RoadEvent>) -> Self {
+        RoadSpec {
+            class: None,
+            smooth: true,
+            length_m,
+            dx_m,
+            events,
+            ..RoadSpec::class_preset(Iso8608Class::C)
+        }
+    }
+
+    /// Whether the road has discrete events (then the spectral expectation of a drive covers
+    /// its random part only).
+    pub fn has_events(&self) -> bool {
+        !self.events.is_empty()
     }
 
     /// Parses and validates a road JSON document; `what` names it in errors (e.g. the file).
@@ -217,9 +360,25 @@ impl RoadSpec {
     /// non-positive or non-finite spacing, length or band edge; a spacing outside
     /// [[`crate::MIN_DX_M`], [`crate::MAX_DX_M`]]; n_min ≥ n_max; n_max above the Nyquist
     /// frequency 1/(2·dx_m); more than [`MAX_SAMPLES`] samples (also in the Fourier record
-    /// that n_min sets); an enveloping length not in (0, [`MAX_ENVELOPING_LENGTH_M`]]. [`RoadError::Inconsistent`] if both or neither of
-    /// `class` and `gd_n0_m3` are given.
+    /// that n_min sets); an enveloping length not in (0, [`MAX_ENVELOPING_LENGTH_M`]]; an
+    /// invalid event ([`RoadEvent::validate`], more than [`crate::MAX_EVENTS`]).
+    /// [`RoadError::Inconsistent`] if both or neither of `class` and `gd_n0_m3` are given, or
+    /// a smooth road gives either.
     pub fn validate(&self) -> RoadResult<()> {
+        if self.smooth {
+            if self.class.is_some() || self.gd_n0_m3.is_some() {
+                return Err(RoadError::Inconsistent(
+                    "road spec is smooth (\"class\": \"smooth\") and gives a roughness (class or gd_n0_m3): give one".into(),
+                ));
+            }
+        } else {
+            self.validate_roughness()?;
+        }
+        self.validate_grid()?;
+        validate_events(&self.events, self.length_m, self.dx_m)
+    }
+
+    fn validate_roughness(&self) -> RoadResult<()> {
         match (self.class, self.gd_n0_m3) {
             (Some(_), Some(_)) => {
                 return Err(RoadError::Inconsistent(
@@ -228,7 +387,7 @@ impl RoadSpec {
             }
             (None, None) => {
                 return Err(RoadError::Inconsistent(
-                    "road spec needs class (A–H) or gd_n0_m3 (m³ at n0 = 0.1 cycles/m)".into(),
+                    "road spec needs class (A–H, or smooth for none) or gd_n0_m3 (m³ at n0 = 0.1 cycles/m)".into(),
                 ));
             }
             (None, Some(g)) => {
@@ -244,6 +403,10 @@ impl RoadSpec {
             }
             (Some(_), None) => {}
         }
+        Ok(())
+    }
+
+    fn validate_grid(&self) -> RoadResult<()> {
         if !(self.waviness.is_finite() && self.waviness > 0.0 && self.waviness <= 5.0) {
             return Err(RoadError::InvalidParameter {
                 field: "waviness".into(),
@@ -326,8 +489,12 @@ impl RoadSpec {
         Ok(())
     }
 
-    /// The degree of roughness Gd(n0) in use, m³: the class mean or `gd_n0_m3` (NaN if neither).
+    /// The degree of roughness Gd(n0) in use, m³: the class mean or `gd_n0_m3`, 0 for a smooth
+    /// road (NaN if none of them).
     pub fn effective_gd_n0_m3(&self) -> f64 {
+        if self.smooth {
+            return 0.0;
+        }
         match (self.class, self.gd_n0_m3) {
             (Some(c), _) => c.gd_n0_m3(),
             (None, Some(g)) => g,

@@ -314,6 +314,19 @@ fn mutated_road_specs_never_panic() {
         read_spec,
         mutate_numbers,
     );
+    // Road events (issue 11), on a smooth and on a random road.
+    let c = r#"{"class": "smooth", "length_m": 60, "dx_m": 0.02, "events": [{"type": "bump", "at_m": 5, "height_m": 0.05, "length_m": 0.5, "tracks": "both"}, {"type": "trapezoid", "at_m": 10, "height_m": 0.075, "ramp_length_m": 0.9, "plateau_length_m": 2}, {"type": "pothole", "at_m": 20, "depth_m": 0.06, "length_m": 0.4, "tracks": "left"}, {"type": "step", "at_m": 30, "height_m": -0.02, "tracks": "right"}, {"type": "cleat", "at_m": 40, "height_m": 0.02, "length_m": 0.1}]}"#;
+    let d = r#"{"class": "B", "length_m": 200, "seed": 3, "events": [{"type": "pothole", "at_m": 100, "depth_m": 0.05, "length_m": 0.5, "tracks": "right"}]}"#;
+    run("spec C events", 10, 3000, c.as_bytes(), read_spec, mutate);
+    run(
+        "spec C numbers",
+        11,
+        2000,
+        c.as_bytes(),
+        read_spec,
+        mutate_numbers,
+    );
+    run("spec D events", 12, 1500, d.as_bytes(), read_spec, mutate);
 }
 
 #[test]
