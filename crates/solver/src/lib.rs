@@ -3,7 +3,8 @@
 //! Drives the 7-DOF model of `ridesim-model` over the four wheel inputs of `ridesim-road`:
 //! Newmark and RK4 time integration ([`Integrator`]), linear or unilateral tire contact, per-step
 //! samples streamed to [`Observer`]s, drive statistics ([`DriveStatistics`]: DLC, lift-off,
-//! suspension travel, ISO 2631-1 comfort) and the frequency-domain solution of the same linear
+//! suspension travel, ISO 2631-1 comfort), the metrics of one road event ([`EventMetrics`]: minimum
+//! load, flights, peak travels, peak and Wk-weighted acceleration, VDV) and the frequency-domain solution of the same linear
 //! model ([`spectral`]). docs/solver.md in the repository has the equations and definitions.
 //!
 //! Drive the paper's car for 10 s at 72 km/h over a generated ISO 8608 class C road (Newmark,
@@ -33,6 +34,7 @@
 
 mod comfort;
 mod error;
+mod events;
 mod integrate;
 mod sample;
 pub mod spectral;
@@ -40,6 +42,7 @@ mod stats;
 
 pub use comfort::{WkFilter, wk_magnitude};
 pub use error::{SolverError, SolverResult};
+pub use events::{EventBodyMetrics, EventMetrics, EventSummary, EventWheelMetrics, EventWindow};
 pub use integrate::{Contact, InitialState, Integrator, Scheme, SolverOptions};
 pub use sample::{BodyState, Flow, Observer, ObserverError, StepSample, Tee, WheelState};
 pub use stats::{BodySummary, DEFAULT_SETTLING_S, DriveStatistics, DriveSummary, WheelSummary};
