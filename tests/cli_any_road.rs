@@ -20,6 +20,26 @@ fn road_files() -> Vec<std::path::PathBuf> {
         .filter(|p| p.extension().is_some_and(|e| e == "json"))
         .collect();
     v.sort();
+    assert_eq!(
+        v.len(),
+        10,
+        "roads/ ships classes A-E and five event roads (bump, cleat, pothole, speed-hump, step)"
+    );
+    v
+}
+
+/// The ISO 8608 class files (random roads without events).
+fn class_files() -> Vec<std::path::PathBuf> {
+    let v: Vec<_> = road_files()
+        .into_iter()
+        .filter(|p| {
+            p.file_name()
+                .unwrap()
+                .to_str()
+                .unwrap()
+                .starts_with("iso8608-")
+        })
+        .collect();
     assert_eq!(v.len(), 5, "roads/ ships classes A-E");
     v
 }
@@ -50,14 +70,24 @@ fn every_road_file_drives_at_every_speed_over_its_whole_length() {
             );
             let s = summary(&out);
             let length = s["length_m"].as_f64().unwrap();
-            // The whole 2000 m road less the wheelbase (2.56 m) and two samples, to one step.
+            // The whole road (2000 m for a class file, 300 m for an event road) less the
+            // wheelbase (2.56 m) and two samples, to one step.
+            let road_m = s["road"]["length_m"].as_f64().unwrap();
             let step_m = v.parse::<f64>().unwrap() / 3.6 * 1e-3;
             assert!(
-                length <= 2000.0 - 2.5 && length > 2000.0 - 2.8 - step_m,
-                "{} at {v} km/h drove {length} m",
+                length <= road_m - 2.5 && length > road_m - 2.8 - step_m,
+                "{} at {v} km/h drove {length} m of {road_m} m",
                 road.display()
             );
             assert_eq!(s["completed"], true);
+            // A road with events reports each one; a class file has none and is unchanged.
+            let events = s["road"]["events"].as_array().map_or(0, Vec::len);
+            assert_eq!(
+                s["events"].as_array().map_or(0, Vec::len),
+                events,
+                "{}",
+                road.display()
+            );
         }
     }
 }
@@ -66,7 +96,7 @@ fn every_road_file_drives_at_every_speed_over_its_whole_length() {
 fn compare_drives_a_road_file_at_every_speed() {
     let dir = scratch("any_road_compare");
     let out = dir.join("r");
-    let road = &road_files()[2];
+    let road = &class_files()[2];
     let run = ridesim(&[
         "compare",
         "--models",
@@ -91,7 +121,7 @@ fn compare_drives_a_road_file_at_every_speed() {
 fn length_m_with_a_road_file_sets_the_drive_only() {
     let dir = scratch("any_road_length");
     let out = dir.join("s.json");
-    let road = road_files()[2].clone();
+    let road = class_files()[2].clone();
     let r = road.to_str().unwrap();
     let run = ridesim(&[
         "drive",

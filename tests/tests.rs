@@ -19,6 +19,7 @@ mod cli_road;
 mod cli_mcap;
 // Drives over any road: road files at every speed, CSV/OpenCRG profiles, time series.
 mod cli_any_road;
+mod cli_events;
 // `ridesim envelope`: safe speeds per tire set and road class, their threshold property.
 mod cli_envelope;
 // The model ladder: footprint, realistic damping, CRN across rungs, robustness report.

@@ -298,5 +298,7 @@ pub fn table(drive: &Drive, outcome: &DriveOutcome, spectral: Option<&DriveSumma
     if sp {
         s.push_str("(spectral: frequency-domain expectation of the linear model; lift-off = Gaussian Φ(−1/DLC), VDV = 3^¼·a_w·T^¼)\n");
     }
+    // Road events (none on a random road: the table above is all).
+    s.push_str(&ridesim_sim::road_events::events_table(&outcome.events, sp));
     s
 }

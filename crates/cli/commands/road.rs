@@ -178,10 +178,25 @@ pub fn describe(spec: &RoadSpec) -> String {
         None => format!("Gd(n0) = {:.4e} m3 (", spec.effective_gd_n0_m3()),
     };
     let sep = if spec.class.is_some() { ", " } else { "" };
-    format!(
-        "{rough}{sep}w = {}), band {}-{} cycles/m",
-        spec.waviness, spec.n_min_cycles_per_m, spec.n_max_cycles_per_m
-    )
+    let base = if spec.smooth {
+        "smooth road (no roughness)".to_string()
+    } else {
+        format!(
+            "{rough}{sep}w = {}), band {}-{} cycles/m",
+            spec.waviness, spec.n_min_cycles_per_m, spec.n_max_cycles_per_m
+        )
+    };
+    // Road events, if any (a random road's description is unchanged).
+    let events: Vec<String> = spec
+        .events
+        .iter()
+        .map(ridesim_sim::road_events::describe_event)
+        .collect();
+    if events.is_empty() {
+        base
+    } else {
+        format!("{base}; road events: {}", events.join("; "))
+    }
 }
 
 fn run_generate(args: GenerateArgs) -> Result<()> {

@@ -133,19 +133,33 @@ impl DriveRoad {
         self.spec().map(|s| s.seed)
     }
 
-    /// A short description: the class or Gd(n0), or the profile file.
+    /// A short description: the class or Gd(n0) (or a smooth road), with the number of road
+    /// events if any, or the profile file.
     pub fn label(&self) -> String {
         match self {
-            DriveRoad::Generated(spec) => match spec.class {
-                Some(c) => format!("ISO 8608 class {c:?}"),
-                None => format!(
-                    "Gd(n0) = {:.3e} m³, w = {}",
-                    spec.effective_gd_n0_m3(),
-                    spec.waviness
-                ),
-            },
+            DriveRoad::Generated(spec) => {
+                let rough = match spec.class {
+                    _ if spec.smooth => "smooth road".to_string(),
+                    Some(c) => format!("ISO 8608 class {c:?}"),
+                    None => format!(
+                        "Gd(n0) = {:.3e} m³, w = {}",
+                        spec.effective_gd_n0_m3(),
+                        spec.waviness
+                    ),
+                };
+                match spec.events.len() {
+                    0 => rough,
+                    1 => format!("{rough} + 1 road event"),
+                    n => format!("{rough} + {n} road events"),
+                }
+            }
             DriveRoad::Profile(p) => format!("profile {}", p.origin),
         }
+    }
+
+    /// The road events of a generated road (none for a profile).
+    pub fn events(&self) -> &[ridesim_road::RoadEvent] {
+        self.spec().map_or(&[], |s| &s.events)
     }
 
     /// The road as JSON: the spec, or the profile's description.
@@ -166,6 +180,8 @@ pub struct DriveOutcome {
     pub steps_done: u64,
     /// Steps planned.
     pub steps: u64,
+    /// What each road event of a generated road did (empty for a road without events).
+    pub events: Vec<crate::road_events::EventReport>,
 }
 
 impl DriveOutcome {
@@ -459,9 +475,17 @@ impl Drive {
             self.settings.settle_s,
             self.model.static_tire_load_n,
         );
+        let mut events = crate::road_events::EventObservers::new(
+            self.road.spec(),
+            self.start_m,
+            self.model.wheelbase_m(),
+            self.speed_m_per_s,
+            solver.dt_s,
+            self.model.static_tire_load_n,
+        );
         let done = {
             let mut check = CancelCheck(cancel);
-            let mut tee = Tee(&mut stats, Tee(&mut check, observer));
+            let mut tee = Tee(&mut stats, Tee(&mut events, Tee(&mut check, observer)));
             integ.run(
                 inputs,
                 self.steps,
@@ -474,6 +498,7 @@ impl Drive {
             summary: stats.summary(),
             steps_done: done,
             steps: self.steps,
+            events: events.reports(),
         })
     }
 
@@ -583,7 +608,9 @@ impl Drive {
     }
 
     /// The summary JSON contract: settings, the simulated statistics, `steps_done`,
-    /// `completed`, and the spectral expectation if given.
+    /// `completed`, and the spectral expectation if given. A road with events adds `events`
+    /// (one [`crate::road_events::EventReport`] per event) and, with the spectral expectation,
+    /// `spectral_covers` saying that it is the random part's only.
     pub fn summary_json(&self, outcome: &DriveOutcome, spectral: Option<&DriveSummary>) -> Value {
         let mut v = self.settings_json();
         if let Value::Object(obj) = &mut v {
@@ -596,6 +623,21 @@ impl Drive {
                 obj.insert(
                     "spectral".into(),
                     serde_json::to_value(sp).unwrap_or(Value::Null),
+                );
+                let n = self.road.events().len();
+                if n > 0 {
+                    obj.insert(
+                        "spectral_covers".into(),
+                        json!(format!(
+                            "the random part of the road only: its {n} road event(s) are deterministic and not in the frequency-domain expectation"
+                        )),
+                    );
+                }
+            }
+            if !outcome.events.is_empty() {
+                obj.insert(
+                    "events".into(),
+                    serde_json::to_value(&outcome.events).unwrap_or(Value::Null),
                 );
             }
         }

@@ -46,6 +46,7 @@ pub mod output;
 pub mod plot;
 pub mod record;
 pub mod report;
+pub mod road_events;
 pub mod road_source;
 pub mod robustness;
 pub mod stats;
