@@ -74,7 +74,9 @@ impl RoadOverrides {
     pub fn apply(&self, mut spec: RoadSpec) -> SimResult<RoadSpec> {
         self.check()?;
         if let Some(g) = self.gd_n0_m3 {
+            // A roughness replaces the class, or makes a smooth road rough (its events stay).
             spec.class = None;
+            spec.smooth = false;
             spec.gd_n0_m3 = Some(g);
         }
         if let Some(w) = self.waviness {
@@ -280,6 +282,22 @@ mod tests {
             .apply(RoadSpec::class_preset(Iso8608Class::C))
             .unwrap_err();
         assert_eq!(e.to_string(), "dx_m must be > 0 m, got -1 m");
+    }
+
+    #[test]
+    fn a_roughness_override_makes_a_smooth_road_rough_and_keeps_its_events() {
+        let smooth = RoadSpec::from_json(
+            r#"{"class": "smooth", "length_m": 300, "events": [{"type": "bump", "at_m": 150, "height_m": 0.05, "length_m": 0.6}]}"#,
+            "bump.json",
+        )
+        .unwrap();
+        let o = RoadOverrides {
+            gd_n0_m3: Some(1e-4),
+            ..Default::default()
+        };
+        let rough = o.apply(smooth.clone()).unwrap();
+        assert!(!rough.smooth && rough.gd_n0_m3 == Some(1e-4));
+        assert_eq!(rough.events, smooth.events);
     }
 
     #[test]
