@@ -225,6 +225,11 @@ fn bad_events_are_one_line_naming_field_value_and_unit() {
             r#"{"class": "smooth", "events": [{"type": "bump", "at_m": 150, "height_m": 0.05, "length_m": 0.6, "tracks": "centre"}]}"#,
             "expected one of `both`, `left`, `right`",
         ),
+        (
+            // A hostile type name reaches the message escaped, never raw.
+            r#"{"class": "smooth", "events": [{"type": "\u001b[31mred", "at_m": 150}]}"#,
+            "unknown variant `\\u{1b}[31mred`",
+        ),
     ];
     for (i, (json, needle)) in cases.iter().enumerate() {
         let file = dir.join(format!("bad{i}.json"));
@@ -241,6 +246,11 @@ fn bad_events_are_one_line_naming_field_value_and_unit() {
             }
             let run = ridesim(&args);
             assert_bad_input(&run, &[needle]);
+            assert!(
+                !run.stderr.chars().any(|c| c.is_control() && c != '\n'),
+                "{:?}",
+                run.stderr
+            );
             assert!(!csv.exists());
         }
     }
