@@ -69,10 +69,11 @@ fn generate_writes_events_into_csv_and_opencrg_and_analyze_reads_them() {
             file.to_str().unwrap(),
         ]);
         assert_eq!(run.code, 0, "{}", run.stderr);
+        // Status (what was generated) is on stderr: stdout carries data only.
         assert!(
-            run.stdout.contains("road events: pothole 50 mm deep"),
+            run.stderr.contains("road events: pothole 50 mm deep"),
             "{}",
-            run.stdout
+            run.stderr
         );
         let run = ridesim(&[
             "road",
@@ -130,7 +131,7 @@ fn generate_writes_events_into_csv_and_opencrg_and_analyze_reads_them() {
         bump.to_str().unwrap(),
     ]);
     assert_eq!(run.code, 0, "{}", run.stderr);
-    assert!(run.stdout.contains("smooth road"), "{}", run.stdout);
+    assert!(run.stderr.contains("smooth road"), "{}", run.stderr);
     let run = ridesim(&["road", "analyze", bump.to_str().unwrap()]);
     assert!(run.code == 0 || run.code == 2, "{}", run.stderr);
     assert!(!run.stderr.contains("panicked"), "{}", run.stderr);

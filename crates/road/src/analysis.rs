@@ -66,9 +66,77 @@ pub struct Psd {
 pub fn welch(profile: &TwoTrackProfile, segment_samples: usize) -> RoadResult<Psd> {
     positive("dx_m", profile.dx_m, "m")?;
     let len = profile.len().min(profile.right_m.len());
+    let w = welch_core(
+        &profile.left_m[..len],
+        Some(&profile.right_m[..len]),
+        1.0 / profile.dx_m,
+        segment_samples,
+        "a profile",
+    )?;
+    Ok(Psd {
+        dn_cycles_per_m: w.df,
+        n_cycles_per_m: w.f,
+        left_m3: w.gaa,
+        right_m3: w.gbb,
+        cross_re_m3: w.gre,
+        cross_im_m3: w.gim,
+        segments: w.segments,
+    })
+}
+
+/// A one-sided Welch density of one evenly sampled signal.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SignalPsd {
+    /// Bin spacing 1/(segment·spacing), in cycles per unit of the spacing (Hz for a time step).
+    pub df: f64,
+    /// Bin frequencies k·df, k = 0..=segment/2.
+    pub f: Vec<f64>,
+    /// Density per bin, (signal unit)² per unit of `df`.
+    pub density: Vec<f64>,
+    /// Number of averaged segments.
+    pub segments: usize,
+}
+
+/// Welch estimate of one signal sampled every `spacing` (seconds or metres), with the
+/// conventions of [`welch`]: Hann window, 50 % overlap, mean removed per segment, one-sided
+/// density whose sum times `df` is the signal's variance (Parseval), segments of
+/// `segment_samples` (reduced to the largest power of two that fits).
+///
+/// # Errors
+/// Fewer than 64 samples, or a spacing that is not positive and finite.
+pub fn welch_signal(x: &[f64], spacing: f64, segment_samples: usize) -> RoadResult<SignalPsd> {
+    positive("spacing", spacing, "s or m")?;
+    let w = welch_core(x, None, 1.0 / spacing, segment_samples, "a signal")?;
+    Ok(SignalPsd {
+        df: w.df,
+        f: w.f,
+        density: w.gaa,
+        segments: w.segments,
+    })
+}
+
+struct WelchCore {
+    df: f64,
+    f: Vec<f64>,
+    gaa: Vec<f64>,
+    gbb: Vec<f64>,
+    gre: Vec<f64>,
+    gim: Vec<f64>,
+    segments: usize,
+}
+
+/// Auto-spectra of `a` (and `b`) and their cross-spectrum, at sampling rate `fs`.
+fn welch_core(
+    a: &[f64],
+    b: Option<&[f64]>,
+    fs: f64,
+    segment_samples: usize,
+    what: &str,
+) -> RoadResult<WelchCore> {
+    let len = b.map_or(a.len(), |b| a.len().min(b.len()));
     if len < 64 {
         return Err(RoadError::Inconsistent(format!(
-            "a profile needs at least 64 samples for a PSD estimate, got {len}"
+            "{what} needs at least 64 samples for a PSD estimate, got {len}"
         )));
     }
     let mut seg = segment_samples.max(64).min(len);
@@ -80,16 +148,15 @@ pub fn welch(profile: &TwoTrackProfile, segment_samples: usize) -> RoadResult<Ps
         .map(|j| 0.5 - 0.5 * (2.0 * PI * j as f64 / seg as f64).cos())
         .collect();
     let w2: f64 = window.iter().map(|w| w * w).sum();
-    let fs = 1.0 / profile.dx_m;
     let scale = 1.0 / (fs * w2);
     let bins = seg / 2 + 1;
     let mut planner = RealFftPlanner::<f64>::new();
     let r2c = planner.plan_fft_forward(seg);
     let mut buf = r2c.make_input_vec();
-    let mut xl = r2c.make_output_vec();
-    let mut xr = r2c.make_output_vec();
+    let mut xa = r2c.make_output_vec();
+    let mut xb = r2c.make_output_vec();
     let mut scratch = r2c.make_scratch_vec();
-    let (mut gll, mut grr, mut gre, mut gim) = (
+    let (mut gaa, mut gbb, mut gre, mut gim) = (
         vec![0.0; bins],
         vec![0.0; bins],
         vec![0.0; bins],
@@ -98,7 +165,8 @@ pub fn welch(profile: &TwoTrackProfile, segment_samples: usize) -> RoadResult<Ps
     let mut segments = 0;
     let mut start = 0;
     while start + seg <= len {
-        for (track, out) in [(&profile.left_m, &mut xl), (&profile.right_m, &mut xr)] {
+        for (track, out) in [(Some(a), &mut xa), (b, &mut xb)] {
+            let Some(track) = track else { continue };
             let part = &track[start..start + seg];
             let mean = part.iter().sum::<f64>() / seg as f64;
             for ((b, v), w) in buf.iter_mut().zip(part).zip(&window) {
@@ -109,26 +177,28 @@ pub fn welch(profile: &TwoTrackProfile, segment_samples: usize) -> RoadResult<Ps
         }
         for k in 0..bins {
             let one_sided = if k == 0 || k == seg / 2 { 1.0 } else { 2.0 };
-            let c = xl[k].conj() * xr[k];
-            gll[k] += one_sided * scale * xl[k].norm_sqr();
-            grr[k] += one_sided * scale * xr[k].norm_sqr();
-            gre[k] += one_sided * scale * c.re;
-            gim[k] += one_sided * scale * c.im;
+            gaa[k] += one_sided * scale * xa[k].norm_sqr();
+            if b.is_some() {
+                let c = xa[k].conj() * xb[k];
+                gbb[k] += one_sided * scale * xb[k].norm_sqr();
+                gre[k] += one_sided * scale * c.re;
+                gim[k] += one_sided * scale * c.im;
+            }
         }
         segments += 1;
         start += hop;
     }
-    for v in [&mut gll, &mut grr, &mut gre, &mut gim] {
+    for v in [&mut gaa, &mut gbb, &mut gre, &mut gim] {
         v.iter_mut().for_each(|x| *x /= segments as f64);
     }
-    let dn = fs / seg as f64;
-    Ok(Psd {
-        dn_cycles_per_m: dn,
-        n_cycles_per_m: (0..bins).map(|k| k as f64 * dn).collect(),
-        left_m3: gll,
-        right_m3: grr,
-        cross_re_m3: gre,
-        cross_im_m3: gim,
+    let df = fs / seg as f64;
+    Ok(WelchCore {
+        df,
+        f: (0..bins).map(|k| k as f64 * df).collect(),
+        gaa,
+        gbb,
+        gre,
+        gim,
         segments,
     })
 }

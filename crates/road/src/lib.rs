@@ -66,8 +66,8 @@ mod wheels;
 
 pub use analysis::{
     AnalysisOptions, CoherenceBand, DEFAULT_SEGMENT_SAMPLES, EDGE_BINS, ProfileAnalysis, Psd,
-    TrackFit, analyze, coherence_bands, expected_band_coherency, fit_track, gd_n0_m3_from_iri,
-    iri_expected_m_per_km, iri_m_per_km, kurtosis, welch,
+    SignalPsd, TrackFit, analyze, coherence_bands, expected_band_coherency, fit_track,
+    gd_n0_m3_from_iri, iri_expected_m_per_km, iri_m_per_km, kurtosis, welch, welch_signal,
 };
 pub use class::{ISO_N_MAX_CYCLES_PER_M, ISO_N_MIN_CYCLES_PER_M, Iso8608Class, N0_CYCLES_PER_M};
 pub use coherence::{AmmonParameters, CoherenceModel, x_k1};

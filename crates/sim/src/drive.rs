@@ -17,7 +17,7 @@ use ridesim_road::{
 use ridesim_solver::{
     Contact, DriveStatistics, DriveSummary, Flow, InitialState, Integrator, Observer,
     ObserverError, Scheme, SolverOptions, StepSample, Tee,
-    spectral::{RoadSpectrum, expected_summary},
+    spectral::{ResponsePsd, RoadSpectrum, expected_summary, response_psd},
 };
 use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
@@ -515,12 +515,7 @@ impl Drive {
     /// the spec's PSD; for a profile the fitted PSD). `None` for a profile whose PSD could not
     /// be fitted.
     pub fn spectral(&self) -> Option<DriveSummary> {
-        let point_damped = self.road.spectral_spec()?.enveloping_length_m.is_none()
-            && Wheel::ALL.iter().any(|&w| {
-                self.model.footprint_length_m[w] == 0.0
-                    && self.model.corners[w].tire_damping_n_s_per_m > 0.0
-            });
-        if point_damped {
+        if self.point_damped()? {
             self.spectral_with_images(4, 2)
         } else {
             self.spectral_with_images(2, 2)
@@ -534,6 +529,41 @@ impl Drive {
         images: i32,
         richardson_from: i32,
     ) -> Option<DriveSummary> {
+        let evaluated = (self.duration_s() - self.settings.settle_s).max(0.0);
+        self.with_road_spectrum(images, richardson_from, |spectrum| {
+            expected_summary(&self.model, spectrum, self.speed_m_per_s, evaluated)
+        })
+    }
+
+    /// The linear model's response PSDs (tire loads, body accelerations) at `f_hz` on this
+    /// drive's road spectrum (with the images of [`Drive::spectral`]): the spectra whose
+    /// integrals are the spectral expectation. `None` as for [`Drive::spectral`].
+    pub fn response_psd(&self, f_hz: &[f64]) -> Option<ResponsePsd> {
+        let (images, from) = if self.point_damped()? { (4, 2) } else { (2, 2) };
+        self.with_road_spectrum(images, from, |spectrum| {
+            response_psd(&self.model, spectrum, self.speed_m_per_s, f_hz)
+        })
+    }
+
+    /// Whether the model has a point contact with tire damping on the road's spectrum (no
+    /// enveloping filter): then the road grid's images need the Richardson sum.
+    fn point_damped(&self) -> Option<bool> {
+        Some(
+            self.road.spectral_spec()?.enveloping_length_m.is_none()
+                && Wheel::ALL.iter().any(|&w| {
+                    self.model.footprint_length_m[w] == 0.0
+                        && self.model.corners[w].tire_damping_n_s_per_m > 0.0
+                }),
+        )
+    }
+
+    /// Calls `f` with the spectrum of the road as the solver sees it (see [`Drive::spectral`]).
+    fn with_road_spectrum<R>(
+        &self,
+        images: i32,
+        richardson_from: i32,
+        f: impl FnOnce(&RoadSpectrum) -> R,
+    ) -> Option<R> {
         let road = self.road.spectral_spec()?;
         let dx = road.dx_m;
         let env = road.enveloping_length_m;
@@ -596,13 +626,7 @@ impl Drive {
             cross_psd_m3: &cross,
             bands_cycles_per_m: bands,
         };
-        let evaluated = (self.duration_s() - self.settings.settle_s).max(0.0);
-        Some(expected_summary(
-            &self.model,
-            &spectrum,
-            self.speed_m_per_s,
-            evaluated,
-        ))
+        Some(f(&spectrum))
     }
 
     /// The drive's settings as flat JSON fields (merged into the summary JSON).

@@ -49,6 +49,7 @@ pub mod report;
 pub mod road_events;
 pub mod road_source;
 pub mod robustness;
+pub mod spectra;
 pub mod stats;
 pub mod study;
 pub mod timeseries;

@@ -23,7 +23,7 @@
 use crate::comfort::wk_magnitude;
 use crate::stats::{BodySummary, DriveSummary, WheelSummary};
 use nalgebra::{Complex, SMatrix};
-use ridesim_model::{Dof, Model, Wheel};
+use ridesim_model::{Corners, Dof, Model, Wheel};
 use std::collections::BTreeMap;
 use std::f64::consts::PI;
 
@@ -152,6 +152,101 @@ fn grid(road: &RoadSpectrum, speed_m_per_s: f64) -> Vec<Vec<f64>> {
         .collect()
 }
 
+/// The one-sided PSDs at temporal frequency `f_hz` of, in order: the dynamic tire loads FL, FR,
+/// RL, RR (N²/Hz), the suspension travels (m²/Hz), the heave acceleration, its Wk-weighted
+/// value ((m/s²)²/Hz), the roll and pitch accelerations ((rad/s²)²/Hz). `None` where the dynamic
+/// stiffness is singular (an undamped model exactly at a natural frequency).
+fn point_psd(
+    model: &Model,
+    road: &RoadSpectrum,
+    l: f64,
+    speed_m_per_s: f64,
+    f: f64,
+    footprint: &[f64; 4],
+) -> Option<[f64; 12]> {
+    let w = 2.0 * PI * f;
+    let h = model.frequency_response(f)?;
+    let s = input_cross_spectrum(road, l, speed_m_per_s, f, footprint);
+    let mut vals = [0.0; 12];
+    for wh in Wheel::ALL {
+        let i = wh.index();
+        let r = wh.dof().index();
+        let c = &model.corners[wh];
+        let kt = C::new(c.tire_stiffness_n_per_m, w * c.tire_damping_n_s_per_m);
+        let t_load = Row4::from_fn(|_, a| {
+            let own = if a == i {
+                C::new(1.0, 0.0)
+            } else {
+                C::new(0.0, 0.0)
+            };
+            kt * (own - h[(r, a)])
+        });
+        let g = model.geometry_vector(wh);
+        let t_travel = Row4::from_fn(|_, a| (0..7).map(|j| h[(j, a)] * g[j]).sum());
+        vals[i] = quad(&t_load, &s);
+        vals[4 + i] = quad(&t_travel, &s);
+    }
+    let acc = |d: Dof| Row4::from_fn(|_, a| h[(d.index(), a)] * (-w * w));
+    vals[8] = quad(&acc(Dof::Heave), &s);
+    vals[9] = vals[8] * wk_magnitude(f).powi(2);
+    vals[10] = quad(&acc(Dof::Roll), &s);
+    vals[11] = quad(&acc(Dof::Pitch), &s);
+    Some(vals)
+}
+
+/// The linear model's response spectra at chosen frequencies (one-sided PSDs): what the
+/// variances of [`expected_summary`] integrate.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ResponsePsd {
+    /// Temporal frequencies, Hz.
+    pub f_hz: Vec<f64>,
+    /// Dynamic tire load PSD per wheel (FL, FR, RL, RR), N²/Hz.
+    pub tire_load_n2_per_hz: Corners<Vec<f64>>,
+    /// Heave acceleration at the CG, (m/s²)²/Hz.
+    pub heave_acc_m2_s4_per_hz: Vec<f64>,
+    /// ISO 2631-1 Wk-weighted heave acceleration, (m/s²)²/Hz.
+    pub heave_acc_wk_m2_s4_per_hz: Vec<f64>,
+    /// Roll acceleration, (rad/s²)²/Hz.
+    pub roll_acc_rad2_s4_per_hz: Vec<f64>,
+    /// Pitch acceleration, (rad/s²)²/Hz.
+    pub pitch_acc_rad2_s4_per_hz: Vec<f64>,
+}
+
+/// The response PSDs of the linear model on a stationary road at constant speed, at each of
+/// `f_hz` (NaN where the response is singular; 0 outside the road's bands).
+pub fn response_psd(
+    model: &Model,
+    road: &RoadSpectrum,
+    speed_m_per_s: f64,
+    f_hz: &[f64],
+) -> ResponsePsd {
+    let l = model.wheelbase_m();
+    let footprint = Wheel::ALL.map(|w| model.footprint_length_m[w]);
+    let mut out = ResponsePsd {
+        f_hz: f_hz.to_vec(),
+        tire_load_n2_per_hz: Corners::from_fn(|_| Vec::with_capacity(f_hz.len())),
+        heave_acc_m2_s4_per_hz: Vec::with_capacity(f_hz.len()),
+        heave_acc_wk_m2_s4_per_hz: Vec::with_capacity(f_hz.len()),
+        roll_acc_rad2_s4_per_hz: Vec::with_capacity(f_hz.len()),
+        pitch_acc_rad2_s4_per_hz: Vec::with_capacity(f_hz.len()),
+    };
+    for &f in f_hz {
+        let v = if f > 0.0 {
+            point_psd(model, road, l, speed_m_per_s, f, &footprint).unwrap_or([f64::NAN; 12])
+        } else {
+            [0.0; 12]
+        };
+        for w in Wheel::ALL {
+            out.tire_load_n2_per_hz[w].push(v[w.index()]);
+        }
+        out.heave_acc_m2_s4_per_hz.push(v[8]);
+        out.heave_acc_wk_m2_s4_per_hz.push(v[9]);
+        out.roll_acc_rad2_s4_per_hz.push(v[10]);
+        out.pitch_acc_rad2_s4_per_hz.push(v[11]);
+    }
+    out
+}
+
 /// Expected drive statistics of the linear model on a stationary Gaussian road at constant
 /// speed. `duration_s` is used only for the VDV expectation [`GAUSSIAN_VDV_FACTOR`]·a_w·T^¼.
 pub fn expected_summary(
@@ -168,37 +263,11 @@ pub fn expected_summary(
     for band in grid(road, speed_m_per_s) {
         let mut prev: Option<(f64, [f64; 12])> = None;
         for f in band {
-            let w = 2.0 * PI * f;
             // The dynamic stiffness is regular for any damped model; an undamped model exactly at
             // a natural frequency has an infinite response there, and the point is skipped.
-            let Some(h) = model.frequency_response(f) else {
+            let Some(vals) = point_psd(model, road, l, speed_m_per_s, f, &footprint) else {
                 continue;
             };
-            let s = input_cross_spectrum(road, l, speed_m_per_s, f, &footprint);
-            let mut vals = [0.0; 12];
-            for wh in Wheel::ALL {
-                let i = wh.index();
-                let r = wh.dof().index();
-                let c = &model.corners[wh];
-                let kt = C::new(c.tire_stiffness_n_per_m, w * c.tire_damping_n_s_per_m);
-                let t_load = Row4::from_fn(|_, a| {
-                    let own = if a == i {
-                        C::new(1.0, 0.0)
-                    } else {
-                        C::new(0.0, 0.0)
-                    };
-                    kt * (own - h[(r, a)])
-                });
-                let g = model.geometry_vector(wh);
-                let t_travel = Row4::from_fn(|_, a| (0..7).map(|j| h[(j, a)] * g[j]).sum());
-                vals[i] = quad(&t_load, &s);
-                vals[4 + i] = quad(&t_travel, &s);
-            }
-            let acc = |d: Dof| Row4::from_fn(|_, a| h[(d.index(), a)] * (-w * w));
-            vals[8] = quad(&acc(Dof::Heave), &s);
-            vals[9] = vals[8] * wk_magnitude(f).powi(2);
-            vals[10] = quad(&acc(Dof::Roll), &s);
-            vals[11] = quad(&acc(Dof::Pitch), &s);
             if let Some((fp, pv)) = prev {
                 let df = f - fp;
                 for i in 0..4 {
