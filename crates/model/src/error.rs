@@ -34,6 +34,14 @@ pub enum ModelError {
         /// Comma-separated list of known names.
         known: String,
     },
+    /// A vehicle name was not found among the built-in vehicles.
+    #[error("unknown vehicle `{name}` (built-in vehicles: {known}; or give a JSON file)")]
+    UnknownVehicle {
+        /// The requested name.
+        name: String,
+        /// Comma-separated list of built-in names.
+        known: String,
+    },
     /// A scenario number is not among the defined scenarios.
     #[error("scenario must be 1..={max}, got {number}")]
     UnknownScenario {

@@ -37,6 +37,7 @@ mod modal;
 mod model;
 mod params;
 mod presets;
+mod suspension;
 mod wheel;
 
 pub use error::{ModelError, ModelResult, readable};
@@ -51,9 +52,11 @@ pub use params::{
     tires_from_json,
 };
 pub use presets::{
-    PAPER_SCENARIOS_JSON, PAPER_TIRES_JSON, PAPER_VEHICLE_JSON, Scenario, find_tire,
-    paper_scenario, paper_scenarios, paper_tires, paper_vehicle, scenario_tire_set,
+    BUILTIN_VEHICLES, PAPER_SCENARIOS_JSON, PAPER_TIRES_JSON, PAPER_VEHICLE_JSON,
+    SEDAN_NONLINEAR_VEHICLE_JSON, Scenario, builtin_vehicle, find_tire, paper_scenario,
+    paper_scenarios, paper_tires, paper_vehicle, scenario_tire_set,
 };
+pub use suspension::{Curve, StopSpec, SuspensionElements};
 pub use wheel::{Axle, Corners, Dof, Side, Wheel, WheelInput};
 
 /// The README's example, compiled and run as a doc test so that it stays correct.

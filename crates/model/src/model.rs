@@ -16,6 +16,7 @@
 
 use crate::error::{ModelError, ModelResult};
 use crate::params::{VehicleParams, check_finite, non_negative, positive};
+use crate::suspension::SuspensionElements;
 use crate::wheel::{Axle, Corners, Dof, Side, Wheel};
 use nalgebra::{SMatrix, SVector};
 use serde::{Deserialize, Serialize};
@@ -205,6 +206,11 @@ pub struct Model {
     /// Contact length of each tire, m (0 = point contact): the length of the road each wheel
     /// averages (see [`Footprint`]).
     pub footprint_length_m: Corners<f64>,
+    /// The nonlinear suspension elements of each corner (damper curve, bump and rebound stops;
+    /// none by default). The matrices above are the linear model: a corner's damper curve
+    /// replaces its `damper_n_s_per_m` in the time-domain solver only, the stops act beyond
+    /// their clearances. See docs/suspension.md.
+    pub elements: Corners<SuspensionElements>,
 }
 
 fn unit(d: Dof) -> Vec7 {
@@ -260,6 +266,7 @@ impl Model {
             rear_anti_roll_bar_n_m_per_rad: params.rear_anti_roll_bar_n_m_per_rad,
         };
         let mut model = Self::from_corners(body, corners)?;
+        model.elements = Corners::from_fn(|w| params.suspension_elements(w.axle()));
         model.footprint_length_m = match options.footprint {
             Footprint::Point => Corners::from_fn(|_| 0.0),
             Footprint::Length { length_m } => {
@@ -361,7 +368,36 @@ impl Model {
             static_deflection,
             static_tire_load_n,
             footprint_length_m: Corners::from_fn(|_| 0.0),
+            elements: Corners::from_fn(|_| SuspensionElements::default()),
         })
+    }
+
+    /// Whether any corner has a nonlinear suspension element.
+    pub fn has_nonlinear_elements(&self) -> bool {
+        self.elements.0.iter().any(SuspensionElements::any)
+    }
+
+    /// The same model with these nonlinear suspension elements (validated: damper curves
+    /// through (0, 0), stop curves from (0, 0), clearances in [0, 1] m).
+    ///
+    /// # Errors
+    /// [`ModelError::InvalidParameter`] naming `elements.<wheel>.<element>...`, the value and
+    /// the unit.
+    pub fn with_elements(mut self, elements: Corners<SuspensionElements>) -> ModelResult<Self> {
+        for (w, e) in elements.iter() {
+            let field = |name: &str| format!("elements.{}.{name}", w.key());
+            if let Some(d) = &e.damper {
+                d.validate_damper(&field("damper"))?;
+            }
+            if let Some(s) = &e.bump_stop {
+                s.validate(&field("bump_stop"))?;
+            }
+            if let Some(s) = &e.rebound_stop {
+                s.validate(&field("rebound_stop"))?;
+            }
+        }
+        self.elements = elements;
+        Ok(self)
     }
 
     /// Wheelbase from the corner positions (x_FL − x_RL), m.

@@ -2,6 +2,7 @@
 //! validation, and JSON loading with `deny_unknown_fields`.
 
 use crate::error::{ModelError, ModelResult};
+use crate::suspension::{Curve, StopSpec, SuspensionElements};
 use crate::wheel::Axle;
 use serde::{Deserialize, Serialize};
 
@@ -192,6 +193,28 @@ pub struct VehicleParams {
     pub rear_anti_roll_bar_n_m_per_rad: f64,
     /// The tires fitted (front and rear).
     pub tires: TireSet,
+    /// Front damper curve per wheel: force N (positive opposing compression) vs compression
+    /// velocity m/s (positive = wheel moving up towards the body), `[[v, F], ...]` through
+    /// (0, 0). Replaces `front_damper_n_s_per_m` in the time-domain solver. Default none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub front_damper_curve: Option<Curve>,
+    /// Rear damper curve per wheel (as `front_damper_curve`). Default none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rear_damper_curve: Option<Curve>,
+    /// Front bump stop per wheel (acts when the compression from static exceeds its
+    /// clearance). Default none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub front_bump_stop: Option<StopSpec>,
+    /// Rear bump stop per wheel. Default none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rear_bump_stop: Option<StopSpec>,
+    /// Front rebound stop per wheel (acts when the extension from static exceeds its
+    /// clearance). Default none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub front_rebound_stop: Option<StopSpec>,
+    /// Rear rebound stop per wheel. Default none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rear_rebound_stop: Option<StopSpec>,
 }
 
 pub(crate) fn check_finite(field: &str, value: f64, unit: &'static str) -> ModelResult<()> {
@@ -346,6 +369,32 @@ impl VehicleParams {
         }
     }
 
+    /// The nonlinear suspension elements of an axle (damper curve, bump and rebound stops).
+    pub fn suspension_elements(&self, axle: Axle) -> SuspensionElements {
+        let (damper, bump, rebound) = match axle {
+            Axle::Front => (
+                &self.front_damper_curve,
+                &self.front_bump_stop,
+                &self.front_rebound_stop,
+            ),
+            Axle::Rear => (
+                &self.rear_damper_curve,
+                &self.rear_bump_stop,
+                &self.rear_rebound_stop,
+            ),
+        };
+        SuspensionElements {
+            damper: damper.clone(),
+            bump_stop: bump.clone(),
+            rebound_stop: rebound.clone(),
+        }
+    }
+
+    /// Whether any nonlinear suspension element is given.
+    pub fn has_nonlinear_elements(&self) -> bool {
+        Axle::ALL.iter().any(|&a| self.suspension_elements(a).any())
+    }
+
     /// Checks every parameter against its physical range.
     ///
     /// # Errors
@@ -465,6 +514,24 @@ impl VehicleParams {
         }
         self.tires.front.validate("tires.front")?;
         self.tires.rear.validate("tires.rear")?;
+        for (field, curve) in [
+            ("front_damper_curve", &self.front_damper_curve),
+            ("rear_damper_curve", &self.rear_damper_curve),
+        ] {
+            if let Some(c) = curve {
+                c.validate_damper(field)?;
+            }
+        }
+        for (field, stop) in [
+            ("front_bump_stop", &self.front_bump_stop),
+            ("rear_bump_stop", &self.rear_bump_stop),
+            ("front_rebound_stop", &self.front_rebound_stop),
+            ("rear_rebound_stop", &self.rear_rebound_stop),
+        ] {
+            if let Some(s) = stop {
+                s.validate(field)?;
+            }
+        }
         Ok(())
     }
 

@@ -8,6 +8,15 @@ use serde::{Deserialize, Serialize};
 
 /// The paper's vehicle as JSON (Table 1, interpreted as documented in docs/model.md).
 pub const PAPER_VEHICLE_JSON: &str = include_str!("../presets/paper-vehicle.json");
+/// The paper's vehicle with nonlinear suspension elements as JSON: the same linear part, a
+/// digressive damper curve with a 2.45:1 rebound/compression ratio, polyurethane bump stops and
+/// rebound stops (values and sources in docs/suspension.md).
+pub const SEDAN_NONLINEAR_VEHICLE_JSON: &str = include_str!("../presets/sedan-nonlinear.json");
+/// The names of the built-in vehicles ([`builtin_vehicle`]) and their JSON.
+pub const BUILTIN_VEHICLES: [(&str, &str); 2] = [
+    ("paper", PAPER_VEHICLE_JSON),
+    ("sedan-nonlinear", SEDAN_NONLINEAR_VEHICLE_JSON),
+];
 /// The paper's eight tires as JSON.
 pub const PAPER_TIRES_JSON: &str = include_str!("../presets/paper-tires.json");
 /// The paper's 12 tire scenarios as JSON.
@@ -33,6 +42,26 @@ pub struct Scenario {
 pub fn paper_vehicle() -> VehicleParams {
     VehicleParams::from_json(PAPER_VEHICLE_JSON, "built-in paper vehicle")
         .expect("built-in vehicle preset is valid (checked by tests)")
+}
+
+/// A built-in vehicle by name: `paper` (the paper's linear vehicle) or `sedan-nonlinear` (the
+/// same with nonlinear damper curves and bump and rebound stops), see [`BUILTIN_VEHICLES`].
+///
+/// # Errors
+/// [`ModelError::UnknownVehicle`] listing the known names.
+pub fn builtin_vehicle(name: &str) -> ModelResult<VehicleParams> {
+    let (_, json) = BUILTIN_VEHICLES
+        .iter()
+        .find(|(n, _)| *n == name)
+        .ok_or_else(|| ModelError::UnknownVehicle {
+            name: name.to_string(),
+            known: BUILTIN_VEHICLES
+                .iter()
+                .map(|(n, _)| *n)
+                .collect::<Vec<_>>()
+                .join(", "),
+        })?;
+    VehicleParams::from_json(json, &format!("built-in vehicle {name}"))
 }
 
 /// The paper's eight tires.
@@ -112,6 +141,48 @@ mod tests {
         // The vehicle file's default tires are scenario 1's.
         let s1 = scenario_tire_set(&scen[0], &tires).unwrap();
         assert_eq!(v.tires, s1);
+    }
+
+    #[test]
+    fn builtin_vehicles_by_name() {
+        assert_eq!(builtin_vehicle("paper").unwrap(), paper_vehicle());
+        let e = builtin_vehicle("sedan").unwrap_err().to_string();
+        assert_eq!(
+            e,
+            "unknown vehicle `sedan` (built-in vehicles: paper, sedan-nonlinear; or give a JSON file)"
+        );
+        // The nonlinear preset is the paper vehicle plus its nonlinear elements, field for field.
+        let nl = builtin_vehicle("sedan-nonlinear").unwrap();
+        assert!(nl.has_nonlinear_elements() && !paper_vehicle().has_nonlinear_elements());
+        let linear_part = VehicleParams {
+            name: paper_vehicle().name,
+            front_damper_curve: None,
+            rear_damper_curve: None,
+            front_bump_stop: None,
+            rear_bump_stop: None,
+            front_rebound_stop: None,
+            rear_rebound_stop: None,
+            ..nl.clone()
+        };
+        assert_eq!(linear_part, paper_vehicle());
+        // Rebound/compression damping ratio 2–3:1 at low speed, knee in 0.1–0.3 m/s.
+        let d = nl.front_damper_curve.as_ref().unwrap();
+        let (_, c_comp) = d.eval(0.05);
+        let (_, c_reb) = d.eval(-0.05);
+        assert!((2.0..=3.0).contains(&(c_reb / c_comp)), "{c_reb} {c_comp}");
+        // Bump stop: clearance 20–40 mm, several kN within 20–25 mm of penetration.
+        for s in [&nl.front_bump_stop, &nl.rear_bump_stop] {
+            let s = s.as_ref().unwrap();
+            assert!((0.02..=0.04).contains(&s.clearance_m));
+            let (f, _) = s.force(s.clearance_m + 0.02);
+            assert!((2000.0..=8000.0).contains(&f), "{f}");
+        }
+        // Round trip: serialising and parsing again gives the same vehicle.
+        let text = serde_json::to_string(&nl).unwrap();
+        assert_eq!(VehicleParams::from_json(&text, "t").unwrap(), nl);
+        // The paper vehicle serialises without the optional fields (bit for bit as before).
+        let paper_text = serde_json::to_string(&paper_vehicle()).unwrap();
+        assert!(!paper_text.contains("stop") && !paper_text.contains("curve"));
     }
 
     #[test]
