@@ -4,8 +4,8 @@
 
 use crate::error::{SimError, SimResult};
 use ridesim_model::{
-    Tire, TireSet, VehicleParams, find_tire, paper_scenario, paper_scenarios, paper_tires,
-    paper_vehicle, scenario_tire_set,
+    BUILTIN_VEHICLES, Tire, TireSet, VehicleParams, builtin_vehicle, find_tire, paper_scenario,
+    paper_scenarios, paper_tires, paper_vehicle, scenario_tire_set,
 };
 use std::path::Path;
 
@@ -75,14 +75,18 @@ pub fn read_text(path: &Path) -> SimResult<String> {
         .map_err(|e| SimError::io(format!("cannot read {}", path.display()), e))
 }
 
-/// The vehicle in a JSON file, or the paper's vehicle for `None`.
+/// The vehicle of `--vehicle`: a built-in name (`paper`, `sedan-nonlinear`; see
+/// [`BUILTIN_VEHICLES`]) or the path of a JSON file, or the paper's vehicle for `None`. A text
+/// is a path when it names an existing file, ends in `.json` or contains a path separator;
+/// otherwise it is a built-in name.
 ///
 /// # Errors
-/// Unreadable file, invalid JSON, unknown fields or non-physical values (one line naming the
-/// field, value and unit).
+/// Unknown built-in name (one line listing the names), unreadable file, invalid JSON, unknown
+/// fields or non-physical values (one line naming the field, value and unit).
 pub fn load_vehicle(path: Option<&Path>) -> SimResult<VehicleParams> {
     match path {
         None => Ok(paper_vehicle()),
+        Some(p) if is_vehicle_name(p) => Ok(builtin_vehicle(&p.to_string_lossy())?),
         Some(p) => {
             let text = read_text(p)?;
             Ok(VehicleParams::from_json(
@@ -91,6 +95,16 @@ pub fn load_vehicle(path: Option<&Path>) -> SimResult<VehicleParams> {
             )?)
         }
     }
+}
+
+/// Whether `--vehicle`'s text is a built-in name rather than a path.
+fn is_vehicle_name(p: &Path) -> bool {
+    let text = p.to_string_lossy();
+    let looks_like_path = p.is_file()
+        || text.ends_with(".json")
+        || text.contains(std::path::MAIN_SEPARATOR)
+        || text.contains('/');
+    !looks_like_path || BUILTIN_VEHICLES.iter().any(|(n, _)| *n == text)
 }
 
 /// A tire: a built-in tire name or the path of a JSON tire record (a name ending in `.json` or
@@ -184,6 +198,37 @@ mod tests {
         assert_eq!(all[3].scenario, Some(4));
         let one = select_cases(&[], None, None, false).unwrap();
         assert_eq!(one[0].scenario, Some(1));
+    }
+
+    #[test]
+    fn vehicles_by_name_or_path() {
+        let paper = load_vehicle(Some(Path::new("paper"))).unwrap();
+        assert_eq!(paper, paper_vehicle());
+        let nl = load_vehicle(Some(Path::new("sedan-nonlinear"))).unwrap();
+        assert!(nl.has_nonlinear_elements());
+        let e = load_vehicle(Some(Path::new("no-such-car")))
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            e,
+            "unknown vehicle `no-such-car` (built-in vehicles: paper, sedan-nonlinear; or give a JSON file)"
+        );
+        assert!(!e.contains('\n'));
+        // A path still reads the file.
+        let dir = std::env::temp_dir().join(format!("ridesim-case-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = dir.join("car.json");
+        std::fs::write(&file, ridesim_model::SEDAN_NONLINEAR_VEHICLE_JSON).unwrap();
+        assert_eq!(load_vehicle(Some(&file)).unwrap(), nl);
+        let e = load_vehicle(Some(&dir.join("missing.json")))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("cannot read"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
+        // A named vehicle selects that vehicle with its own tires.
+        let cases = select_cases(&[], Some(Path::new("sedan-nonlinear")), None, false).unwrap();
+        assert_eq!(cases.len(), 1);
+        assert!(cases[0].vehicle.has_nonlinear_elements());
     }
 
     #[test]

@@ -458,7 +458,8 @@ impl Drive {
             solver.dt_s,
             self.settings.settle_s,
             self.model.static_tire_load_n,
-        );
+        )
+        .with_suspension_elements(self.model.has_nonlinear_elements());
         let done = {
             let mut check = CancelCheck(cancel);
             let mut tee = Tee(&mut stats, Tee(&mut check, observer));
@@ -470,8 +471,10 @@ impl Drive {
                 &mut tee,
             )?
         };
+        let mut summary = stats.summary();
+        summary.newmark_iterations = integ.iteration_stats();
         Ok(DriveOutcome {
-            summary: stats.summary(),
+            summary,
             steps_done: done,
             steps: self.steps,
         })

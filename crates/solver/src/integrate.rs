@@ -26,6 +26,21 @@
 //!   ([`WheelState::load_jump_n`], [`WheelState::load_jump_at`]), so that the statistics
 //!   integrate the squared load over the step instead of sampling its ends.
 //!
+//! **Nonlinear suspension elements** (damper curves, bump and rebound stops,
+//! [`ridesim_model::SuspensionElements`]; docs/suspension.md). Corner i's elements give a
+//! compression-positive force N_i(s_i, ṡ_i) with s_i = −G_iᵀ q the compression, acting as the
+//! generalised force G_i N_i; a damper curve replaces the corner's linear damper, which is taken
+//! out of C_s. RK4 evaluates the laws in every stage. Newmark solves each step's implicit
+//! equation for the four corner compressions: with P = Gᵀ K̂⁻¹ G (4×4) and s⁰ the compressions
+//! of the linear solve, `s = s⁰ − P N(s)`, where ṡ is affine in s through the Newmark
+//! relations; Newton's method with the tangent slopes of the curves (J = I + P·diag(∂N/∂s),
+//! never singular since P is positive definite and the slopes are ≥ 0). The laws are piecewise
+//! linear, so an iterate whose curve segments are those of the linearisation it came from is
+//! the exact solution: the iteration stops there, or when the compressions change by at most
+//! [`NEWTON_TOLERANCE_M`], and counts a step as unconverged after [`NEWTON_MAX_ITERATIONS`]
+//! ([`Integrator::iteration_stats`]). Without any element none of this runs: the linear model's
+//! results are bit for bit those of the linear code.
+//!
 //! Wheels without tire damping or with a footprint (the averaged road's rate is continuous),
 //! every wheel after [`Integrator::with_road_nodes`]`(false)`, and steps in which ẏ did not
 //! change are integrated by the plain scheme, bit for bit as without the node handling.
@@ -33,10 +48,12 @@
 use crate::error::{SolverError, SolverResult};
 use crate::sample::{BodyState, Flow, Observer, StepSample, WheelState};
 use nalgebra::{Complex, SMatrix, SVector};
-use ridesim_model::{Corners, Dof, Mat7, Model, Vec7, Wheel, WheelInput};
+use ridesim_model::{Corners, Dof, Mat7, Model, SuspensionElements, Vec7, Wheel, WheelInput};
 use serde::{Deserialize, Serialize};
 
 type Vec4 = SVector<f64, 4>;
+type Mat4 = SMatrix<f64, 4, 4>;
+type Mat7x4 = SMatrix<f64, 7, 4>;
 type Vec14 = SVector<f64, 14>;
 type Mat14 = SMatrix<f64, 14, 14>;
 
@@ -171,6 +188,118 @@ struct Pattern {
     b1: Mat7,
     b2: Mat7,
     b3: Mat7,
+    /// Nonlinear elements only (zero otherwise): K̂⁻¹ G (7×4, the geometry vectors as columns)
+    /// and P = Gᵀ K̂⁻¹ G.
+    wg: Mat7x4,
+    pg: Mat4,
+}
+
+/// Convergence tolerance of the Newmark iteration on the nonlinear suspension forces: the
+/// largest change of a corner compression between two iterates, m (unless the iterate's curve
+/// segments already confirm it exact).
+pub const NEWTON_TOLERANCE_M: f64 = 1e-12;
+/// Most Newton iterations (linear 4×4 solves) per contact pattern and step; a step that needs
+/// more is counted unconverged ([`IterationStats::unconverged_steps`]) and goes on with the
+/// last iterate.
+pub const NEWTON_MAX_ITERATIONS: u32 = 50;
+
+/// Counts of the Newmark iteration on the nonlinear suspension forces over a run.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct IterationStats {
+    /// Steps integrated (each solved by the iteration).
+    pub steps: u64,
+    /// Newton iterations (linear 4×4 solves) in all.
+    pub iterations: u64,
+    /// Most iterations of one step.
+    pub max_iterations_per_step: u32,
+    /// Steps that ended unconverged (after [`NEWTON_MAX_ITERATIONS`] in one contact pattern).
+    pub unconverged_steps: u64,
+    /// The first unconverged step, if any.
+    pub first_unconverged_step: Option<u64>,
+    /// The convergence tolerance on the corner compressions, m ([`NEWTON_TOLERANCE_M`]).
+    pub tolerance_m: f64,
+}
+
+impl IterationStats {
+    /// Mean iterations per step (0 before any step).
+    pub fn mean_iterations_per_step(&self) -> f64 {
+        if self.steps == 0 {
+            0.0
+        } else {
+            self.iterations as f64 / self.steps as f64
+        }
+    }
+}
+
+/// The nonlinear suspension elements prepared for the time loop.
+struct Nonlinear {
+    /// Per corner (index = `Wheel::index`).
+    elements: [SuspensionElements; 4],
+    /// The geometry vectors G_i as columns.
+    g: Mat7x4,
+}
+
+/// The nonlinear forces of the four corners at one state: compression-positive damper-curve
+/// force (0 where the corner's damper is linear), bump-stop force (≥ 0), rebound-stop force
+/// (≥ 0, it acts against extension), their total N = damper + bump − rebound, the tangent
+/// dN/ds with ṡ = ṡ(s) (`rate_per_s` = dṡ/ds), and a code of the curve segments in use.
+struct CornerForces {
+    damper: Vec4,
+    bump: Vec4,
+    rebound: Vec4,
+    total: Vec4,
+    slope: Vec4,
+    segments: [u32; 4],
+}
+
+impl Nonlinear {
+    #[inline]
+    fn forces(&self, s: &Vec4, sd: &Vec4, rate_per_s: f64) -> CornerForces {
+        let mut f = CornerForces {
+            damper: Vec4::zeros(),
+            bump: Vec4::zeros(),
+            rebound: Vec4::zeros(),
+            total: Vec4::zeros(),
+            slope: Vec4::zeros(),
+            segments: [0; 4],
+        };
+        for i in 0..4 {
+            let e = &self.elements[i];
+            let mut code = 0u32;
+            let mut slope = 0.0;
+            if let Some(d) = &e.damper {
+                let seg = d.segment(sd[i]);
+                let (force, k) = d.eval_on(seg, sd[i]);
+                f.damper[i] = force;
+                slope += k * rate_per_s;
+                code |= seg as u32 + 1;
+            }
+            if let Some(b) = &e.bump_stop {
+                let p = s[i] - b.clearance_m;
+                if p > 0.0 {
+                    let seg = b.curve.segment(p);
+                    let (force, k) = b.curve.eval_on(seg, p);
+                    f.bump[i] = force;
+                    slope += k;
+                    code |= (seg as u32 + 1) << 10;
+                }
+            }
+            if let Some(r) = &e.rebound_stop {
+                let p = -s[i] - r.clearance_m;
+                if p > 0.0 {
+                    let seg = r.curve.segment(p);
+                    let (force, k) = r.curve.eval_on(seg, p);
+                    f.rebound[i] = force;
+                    slope += k;
+                    code |= (seg as u32 + 1) << 20;
+                }
+            }
+            f.total[i] = f.damper[i] + f.bump[i] - f.rebound[i];
+            f.slope[i] = slope;
+            f.segments[i] = code;
+        }
+        f
+    }
 }
 
 /// A prepared integrator for one model and options.
@@ -185,6 +314,14 @@ pub struct Integrator<'m> {
     /// point contacts, none after `with_road_nodes(false)`.
     node_wheels: usize,
     patterns: [Option<Box<Pattern>>; 16],
+    /// Suspension damping without the linear dampers that curves replace (= the model's
+    /// `suspension_damping` without nonlinear elements).
+    cs: Mat7,
+    /// The nonlinear elements, `None` for a linear model.
+    nonlinear: Option<Nonlinear>,
+    /// Linear damper rate of each corner (0 where a curve replaces it), N·s/m.
+    damper_rate: Vec4,
+    iterations: IterationStats,
 }
 
 const ALL_IN_CONTACT: usize = 0b1111;
@@ -254,6 +391,22 @@ impl<'m> Integrator<'m> {
         let ct = Vec4::from_fn(|i, _| model.corners[Wheel::ALL[i]].tire_damping_n_s_per_m);
         let static_load = Vec4::from_fn(|i, _| model.static_tire_load_n[Wheel::ALL[i]]);
         let minv = model.mass.diagonal().map(|m| 1.0 / m);
+        let mut cs = model.suspension_damping;
+        let mut damper_rate = Vec4::from_fn(|i, _| model.corners[Wheel::ALL[i]].damper_n_s_per_m);
+        let nonlinear = model.has_nonlinear_elements().then(|| {
+            let g = Mat7x4::from_fn(|r, j| model.geometry_vector(Wheel::ALL[j])[r]);
+            for (j, w) in Wheel::ALL.iter().enumerate() {
+                if model.elements[*w].damper.is_some() {
+                    let gj = g.column(j);
+                    cs -= gj * gj.transpose() * damper_rate[j];
+                    damper_rate[j] = 0.0;
+                }
+            }
+            Nonlinear {
+                elements: Corners::from_fn(|w| model.elements[w].clone()).0,
+                g,
+            }
+        });
         let mut me = Integrator {
             model,
             options,
@@ -263,6 +416,13 @@ impl<'m> Integrator<'m> {
             static_load,
             node_wheels: node_wheels(model, &ct),
             patterns: Default::default(),
+            cs,
+            nonlinear,
+            damper_rate,
+            iterations: IterationStats {
+                tolerance_m: NEWTON_TOLERANCE_M,
+                ..Default::default()
+            },
         };
         match options.scheme {
             Scheme::Newmark { gamma, beta } => {
@@ -357,7 +517,21 @@ impl<'m> Integrator<'m> {
             &[0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15]
         };
         for &p in patterns {
-            let (k, c) = self.pattern_kc(p);
+            let (mut k, mut c) = self.pattern_kc(p);
+            if let Some(nl) = &self.nonlinear {
+                // The stiffest segments of the stops and of the damper curves.
+                for (j, e) in nl.elements.iter().enumerate() {
+                    let gg = nl.g.column(j) * nl.g.column(j).transpose();
+                    let stop = [&e.bump_stop, &e.rebound_stop]
+                        .iter()
+                        .filter_map(|s| s.as_ref().map(|s| s.curve.max_slope()))
+                        .fold(0.0, f64::max);
+                    k += gg * stop;
+                    if let Some(d) = &e.damper {
+                        c += gg * d.max_slope();
+                    }
+                }
+            }
             let eig = self.state_matrix(&k, &c).complex_eigenvalues();
             let scale = eig.iter().map(|l| l.norm()).fold(0.0, f64::max);
             // Rigid-body (zero) eigenvalues of airborne patterns set no limit.
@@ -373,7 +547,7 @@ impl<'m> Integrator<'m> {
 
     fn pattern_kc(&self, p: usize) -> (Mat7, Mat7) {
         let mut k = self.model.suspension_stiffness;
-        let mut c = self.model.suspension_damping;
+        let mut c = self.cs;
         for (i, w) in Wheel::ALL.iter().enumerate() {
             if p & (1 << i) != 0 {
                 let r = wheel_row(*w);
@@ -403,11 +577,20 @@ impl<'m> Integrator<'m> {
             let a2 = m * (1.0 / (beta * h)) + c * (gamma / beta - 1.0);
             let a3 = m * (1.0 / (2.0 * beta) - 1.0) + c * (h * (gamma / (2.0 * beta) - 1.0));
             let w = SMatrix::<f64, 7, 4>::from_fn(|i, j| khat_inv[(i, wheel_row(Wheel::ALL[j]))]);
+            let (wg, pg) = match &self.nonlinear {
+                Some(nl) => {
+                    let wg = khat_inv * nl.g;
+                    (wg, nl.g.transpose() * wg)
+                }
+                None => (Mat7x4::zeros(), Mat4::zeros()),
+            };
             self.patterns[p] = Some(Box::new(Pattern {
                 w,
                 b1: khat_inv * a1,
                 b2: khat_inv * a2,
                 b3: khat_inv * a3,
+                wg,
+                pg,
             }));
         }
         self.patterns[p].as_deref().expect("pattern just built")
@@ -518,7 +701,12 @@ impl<'m> Integrator<'m> {
     fn acceleration(&self, q: &Vec7, v: &Vec7, y: &Vec4, yd: &Vec4) -> (Vec7, Vec4) {
         let model = self.model;
         let loads = self.tire_loads(q, v, y, yd);
-        let mut f = -(model.suspension_stiffness * q) - model.suspension_damping * v;
+        let mut f = -(model.suspension_stiffness * q) - self.cs * v;
+        if let Some(nl) = &self.nonlinear {
+            let s = -(nl.g.transpose() * q);
+            let sd = -(nl.g.transpose() * v);
+            f += nl.g * nl.forces(&s, &sd, 0.0).total;
+        }
         for i in 0..4 {
             let r = wheel_row(Wheel::ALL[i]);
             let total = match self.options.contact {
@@ -616,6 +804,8 @@ impl<'m> Integrator<'m> {
                             / gamma
                     });
                     let mut p = pattern;
+                    let mut step_iterations = 0u32;
+                    let mut step_converged = true;
                     let mut result = None;
                     let mut consistent = false;
                     for _ in 0..6 {
@@ -624,7 +814,14 @@ impl<'m> Integrator<'m> {
                             f += Self::in_contact(p, e);
                         }
                         let pat = self.pattern(p);
-                        let u1 = pat.w * f + pat.b1 * q + pat.b2 * v + pat.b3 * a;
+                        let mut u1 = pat.w * f + pat.b1 * q + pat.b2 * v + pat.b3 * a;
+                        if self.nonlinear.is_some() {
+                            let pat = self.patterns[p].as_deref().expect("pattern built");
+                            let (u, n, ok) = self.newton(pat, u1, (&q, &v, &a), (gamma, beta));
+                            u1 = u;
+                            step_iterations += n;
+                            step_converged &= ok;
+                        }
                         let a1 = (u1 - q) * (1.0 / (beta * dt * dt))
                             - v * (1.0 / (beta * dt))
                             - a * (1.0 / (2.0 * beta) - 1.0);
@@ -661,6 +858,17 @@ impl<'m> Integrator<'m> {
                         loads = l;
                     }
                     pattern = self.contact_pattern(&loads);
+                    if self.nonlinear.is_some() {
+                        let it = &mut self.iterations;
+                        it.steps += 1;
+                        it.iterations += u64::from(step_iterations);
+                        it.max_iterations_per_step =
+                            it.max_iterations_per_step.max(step_iterations);
+                        if !step_converged {
+                            it.unconverged_steps += 1;
+                            it.first_unconverged_step.get_or_insert(step);
+                        }
+                    }
                 }
                 Scheme::Rk4 => {
                     let (mut ym, mut ydm) = ((y + y1) * 0.5, (yd + yd1) * 0.5);
@@ -772,11 +980,25 @@ impl<'m> Integrator<'m> {
             roll_acc_rad_per_s2: a[Dof::Roll.index()],
             pitch_acc_rad_per_s2: a[Dof::Pitch.index()],
         };
+        let forces = self.nonlinear.as_ref().map(|nl| {
+            let s = -(nl.g.transpose() * q);
+            let sd = -(nl.g.transpose() * v);
+            nl.forces(&s, &sd, 0.0)
+        });
         let wheels = Corners::from_fn(|w| {
             let i = w.index();
             let r = wheel_row(w);
             let c = &self.model.corners[w];
             let body_corner = q[0] + c.y_m * q[1] - c.x_m * q[2];
+            let compression_rate = v[r] - (v[0] + c.y_m * v[1] - c.x_m * v[2]);
+            let (damper, bump, rebound) = match &forces {
+                None => (self.damper_rate[i] * compression_rate, 0.0, 0.0),
+                Some(f) => (
+                    f.damper[i] + self.damper_rate[i] * compression_rate,
+                    f.bump[i],
+                    f.rebound[i],
+                ),
+            };
             let total = match self.options.contact {
                 Contact::Linear => loads[i],
                 Contact::Unilateral => loads[i].max(0.0),
@@ -794,6 +1016,10 @@ impl<'m> Integrator<'m> {
                 in_contact: loads[i] > 0.0,
                 load_jump_n: 0.0,
                 load_jump_at: 0.0,
+                compression_rate_m_per_s: compression_rate,
+                damper_force_n: damper,
+                bump_stop_force_n: bump,
+                rebound_stop_force_n: rebound,
             }
         });
         StepSample {
@@ -803,6 +1029,57 @@ impl<'m> Integrator<'m> {
             body,
             wheels,
         }
+    }
+
+    /// Newmark's iteration on the nonlinear suspension forces in one step and contact pattern:
+    /// from the linear solve `u_lin` (no nonlinear force) and the step-start state, the end
+    /// displacement, the number of Newton iterations and whether they converged (module docs).
+    fn newton(
+        &self,
+        pat: &Pattern,
+        u_lin: Vec7,
+        (q, v, a): (&Vec7, &Vec7, &Vec7),
+        (gamma, beta): (f64, f64),
+    ) -> (Vec7, u32, bool) {
+        let nl = self.nonlinear.as_ref().expect("nonlinear model");
+        let h = self.options.dt_s;
+        let gt = nl.g.transpose();
+        // v₁ = (γ/βh) u₁ + v̂, so that ṡ = −Gᵀv₁ = (γ/βh) s − Gᵀv̂.
+        let rate = gamma / (beta * h);
+        let v_hat = v * (1.0 - gamma / beta) + a * (h * (1.0 - gamma / (2.0 * beta))) - q * rate;
+        let sd_offset = -(gt * v_hat);
+        let s0 = -(gt * u_lin);
+        // Start from the step-start compressions advanced by their rate.
+        let mut s = -(gt * (q + v * h));
+        let mut iterations = 0;
+        let mut converged = false;
+        while iterations < NEWTON_MAX_ITERATIONS {
+            iterations += 1;
+            let f = nl.forces(&s, &(s * rate + sd_offset), rate);
+            // N(x) ≈ N(s) + D (x − s): (I + P D) x = s⁰ − P (N(s) − D s).
+            let jac = Mat4::identity() + pat.pg * Mat4::from_diagonal(&f.slope);
+            let rhs = s0 - pat.pg * (f.total - f.slope.component_mul(&s));
+            let Some(next) = jac.lu().solve(&rhs) else {
+                break;
+            };
+            let change = (next - s).amax();
+            s = next;
+            let at = nl.forces(&s, &(s * rate + sd_offset), rate);
+            if at.segments == f.segments || change <= NEWTON_TOLERANCE_M {
+                converged = true;
+                break;
+            }
+        }
+        let n = nl.forces(&s, &(s * rate + sd_offset), rate).total;
+        (u_lin + pat.wg * n, iterations, converged)
+    }
+
+    /// The counts of Newmark's iteration on the nonlinear suspension forces in the runs so far:
+    /// `None` for a model without nonlinear elements or under RK4 (which evaluates the forces
+    /// explicitly).
+    pub fn iteration_stats(&self) -> Option<IterationStats> {
+        (self.nonlinear.is_some() && matches!(self.options.scheme, Scheme::Newmark { .. }))
+            .then_some(self.iterations)
     }
 
     /// The model this integrator runs.

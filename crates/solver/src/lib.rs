@@ -40,9 +40,14 @@ mod stats;
 
 pub use comfort::{WkFilter, wk_magnitude};
 pub use error::{SolverError, SolverResult};
-pub use integrate::{Contact, InitialState, Integrator, Scheme, SolverOptions};
+pub use integrate::{
+    Contact, InitialState, Integrator, IterationStats, NEWTON_MAX_ITERATIONS, NEWTON_TOLERANCE_M,
+    Scheme, SolverOptions,
+};
 pub use sample::{BodyState, Flow, Observer, ObserverError, StepSample, Tee, WheelState};
-pub use stats::{BodySummary, DEFAULT_SETTLING_S, DriveStatistics, DriveSummary, WheelSummary};
+pub use stats::{
+    BodySummary, DEFAULT_SETTLING_S, DriveStatistics, DriveSummary, SuspensionSummary, WheelSummary,
+};
 
 /// The README's example, compiled and run as a doc test so that it stays correct.
 #[cfg(doctest)]

@@ -1,5 +1,5 @@
 //! What the time loop streams to observers at every step: body and wheel states, tire loads and
-//! road inputs. Observers (statistics, the MCAP recorder) see each sample once; nothing is stored.
+//! road inputs, suspension-element forces. Observers (statistics, the MCAP recorder) see each sample once; nothing is stored.
 
 use ridesim_model::Corners;
 use serde::Serialize;
@@ -61,6 +61,18 @@ pub struct WheelState {
     /// jump). Apart from the jump the load is smooth, so that the load just before the jump is
     /// close to the chord of the step's end loads less the jump.
     pub load_jump_at: f64,
+    /// Suspension compression rate ṡ = wheel velocity − body-corner velocity, m/s (positive =
+    /// wheel moving up towards the body; the compression s itself is −`suspension_travel_m`).
+    pub compression_rate_m_per_s: f64,
+    /// Damper force, N, positive opposing compression (the damper curve at ṡ, or c·ṡ for a
+    /// linear damper).
+    pub damper_force_n: f64,
+    /// Bump-stop force, N (≥ 0, opposing compression; 0 without a bump stop or within its
+    /// clearance).
+    pub bump_stop_force_n: f64,
+    /// Rebound-stop force, N (≥ 0, opposing extension; 0 without a rebound stop or within
+    /// its clearance).
+    pub rebound_stop_force_n: f64,
 }
 
 /// Everything known at one time step.

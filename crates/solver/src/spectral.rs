@@ -234,6 +234,7 @@ pub fn expected_summary(
                     },
                     suspension_travel_rms_m: travel[i].sqrt(),
                     suspension_travel_max_m: None,
+                    suspension_elements: None,
                 },
             )
         })
@@ -249,6 +250,7 @@ pub fn expected_summary(
             pitch_acc_rms_rad_s2: pitch.sqrt(),
         },
         evaluated_duration_s: duration_s,
+        newmark_iterations: None,
     }
 }
 

@@ -13,8 +13,15 @@
 //! - suspension travel RMS and maximum |travel| (travel = body corner − wheel);
 //! - body heave acceleration RMS; its ISO 2631-1 Wk-weighted RMS (the digital [`WkFilter`] runs
 //!   from step 0 so its transient is also settled) and VDV = (∫ a_w⁴ dt)^¼ over the evaluated
-//!   time; roll and pitch acceleration RMS.
+//!   time; roll and pitch acceleration RMS;
+//! - with [`DriveStatistics::with_suspension_elements`] (the model has a nonlinear suspension
+//!   element), per wheel [`SuspensionSummary`]: bump- and rebound-stop contact time (evaluated
+//!   steps with a stop force > 0, times dt) and fraction, peak stop forces, peak compression and
+//!   extension from static equilibrium and the peak damper forces, from the samples; and, set by
+//!   the caller from [`crate::Integrator::iteration_stats`], the Newmark iteration counts
+//!   ([`DriveSummary::newmark_iterations`]). Both are absent from the JSON otherwise.
 
+use crate::IterationStats;
 use crate::comfort::WkFilter;
 use crate::sample::{Flow, Observer, ObserverError, StepSample};
 use ridesim_model::{Corners, Wheel};
@@ -41,6 +48,34 @@ pub struct WheelSummary {
     pub suspension_travel_rms_m: f64,
     /// Maximum |suspension travel|, m (null in the spectral expectation).
     pub suspension_travel_max_m: Option<f64>,
+    /// Suspension-element statistics (only for a model with a nonlinear element).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub suspension_elements: Option<SuspensionSummary>,
+}
+
+/// Suspension-element statistics of one wheel over the evaluated time (after settling).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct SuspensionSummary {
+    /// Time with the bump stop engaged (force > 0), s.
+    pub bump_stop_contact_s: f64,
+    /// Fraction of the evaluated time with the bump stop engaged.
+    pub bump_stop_contact_fraction: f64,
+    /// Peak bump-stop force, N.
+    pub bump_stop_peak_force_n: f64,
+    /// Time with the rebound stop engaged (force > 0), s.
+    pub rebound_stop_contact_s: f64,
+    /// Fraction of the evaluated time with the rebound stop engaged.
+    pub rebound_stop_contact_fraction: f64,
+    /// Peak rebound-stop force, N.
+    pub rebound_stop_peak_force_n: f64,
+    /// Peak compression from static equilibrium (largest −travel, ≥ 0), m.
+    pub peak_compression_m: f64,
+    /// Peak extension from static equilibrium (largest travel, ≥ 0), m.
+    pub peak_extension_m: f64,
+    /// Largest damper force in compression (≥ 0), N.
+    pub damper_peak_compression_force_n: f64,
+    /// Largest damper force in rebound, as a magnitude (≥ 0), N.
+    pub damper_peak_rebound_force_n: f64,
 }
 
 /// Statistics of the body (comfort).
@@ -68,6 +103,11 @@ pub struct DriveSummary {
     pub body: BodySummary,
     /// Evaluated duration (after settling), s.
     pub evaluated_duration_s: f64,
+    /// Newmark's iteration on the nonlinear suspension forces over the whole drive (only for a
+    /// model with a nonlinear element under Newmark; [`DriveStatistics`] leaves it `None`, the
+    /// caller sets it from [`crate::Integrator::iteration_stats`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub newmark_iterations: Option<IterationStats>,
 }
 
 impl DriveSummary {
@@ -86,6 +126,19 @@ struct WheelAcc {
     zero: u64,
     travel2: f64,
     travel_max: f64,
+    susp: SuspensionAcc,
+}
+
+#[derive(Clone, Copy, Debug, Default)]
+struct SuspensionAcc {
+    bump_steps: u64,
+    bump_peak: f64,
+    rebound_steps: u64,
+    rebound_peak: f64,
+    compression_max: f64,
+    extension_max: f64,
+    damper_comp_max: f64,
+    damper_reb_max: f64,
 }
 
 /// An [`Observer`] that accumulates the drive statistics.
@@ -102,6 +155,7 @@ pub struct DriveStatistics {
     wk4: f64,
     roll2: f64,
     pitch2: f64,
+    suspension: bool,
 }
 
 impl DriveStatistics {
@@ -124,7 +178,15 @@ impl DriveStatistics {
             wk4: 0.0,
             roll2: 0.0,
             pitch2: 0.0,
+            suspension: false,
         }
+    }
+
+    /// Also accumulate the suspension-element statistics ([`SuspensionSummary`]; default
+    /// off, on for a model with a nonlinear element).
+    pub fn with_suspension_elements(mut self, on: bool) -> Self {
+        self.suspension = on;
+        self
     }
 
     /// Number of steps evaluated so far (after settling).
@@ -152,6 +214,21 @@ impl DriveStatistics {
                         lift_off_fraction: a.zero as f64 / n,
                         suspension_travel_rms_m: rms(a.travel2),
                         suspension_travel_max_m: Some(a.travel_max),
+                        suspension_elements: self.suspension.then(|| {
+                            let e = &a.susp;
+                            SuspensionSummary {
+                                bump_stop_contact_s: e.bump_steps as f64 * self.dt_s,
+                                bump_stop_contact_fraction: e.bump_steps as f64 / n,
+                                bump_stop_peak_force_n: e.bump_peak,
+                                rebound_stop_contact_s: e.rebound_steps as f64 * self.dt_s,
+                                rebound_stop_contact_fraction: e.rebound_steps as f64 / n,
+                                rebound_stop_peak_force_n: e.rebound_peak,
+                                peak_compression_m: e.compression_max,
+                                peak_extension_m: e.extension_max,
+                                damper_peak_compression_force_n: e.damper_comp_max,
+                                damper_peak_rebound_force_n: e.damper_reb_max,
+                            }
+                        }),
                     },
                 )
             })
@@ -166,6 +243,7 @@ impl DriveStatistics {
                 pitch_acc_rms_rad_s2: rms(self.pitch2),
             },
             evaluated_duration_s: self.n as f64 * self.dt_s,
+            newmark_iterations: None,
         }
     }
 }
@@ -196,6 +274,21 @@ impl Observer for DriveStatistics {
             }
             acc.travel2 += ws.suspension_travel_m * ws.suspension_travel_m;
             acc.travel_max = acc.travel_max.max(ws.suspension_travel_m.abs());
+            if self.suspension {
+                let e = &mut acc.susp;
+                if ws.bump_stop_force_n > 0.0 {
+                    e.bump_steps += 1;
+                    e.bump_peak = e.bump_peak.max(ws.bump_stop_force_n);
+                }
+                if ws.rebound_stop_force_n > 0.0 {
+                    e.rebound_steps += 1;
+                    e.rebound_peak = e.rebound_peak.max(ws.rebound_stop_force_n);
+                }
+                e.compression_max = e.compression_max.max(-ws.suspension_travel_m);
+                e.extension_max = e.extension_max.max(ws.suspension_travel_m);
+                e.damper_comp_max = e.damper_comp_max.max(ws.damper_force_n);
+                e.damper_reb_max = e.damper_reb_max.max(-ws.damper_force_n);
+            }
         }
         let b = &s.body;
         self.heave2 += b.heave_acc_m_per_s2 * b.heave_acc_m_per_s2;
