@@ -741,6 +741,67 @@ mod tests {
     }
 
     #[test]
+    fn bad_suspension_elements_in_json_name_the_field() {
+        let base: serde_json::Value =
+            serde_json::from_str(crate::SEDAN_NONLINEAR_VEHICLE_JSON).unwrap();
+        let cases: [(&str, serde_json::Value, &str); 6] = [
+            (
+                "rear_damper_curve",
+                serde_json::json!([[-1.0, -100.0], [0.0, 0.0], [0.5, -10.0]]),
+                "rear_damper_curve[2][1] must be >= the previous point's force (non-decreasing: a passive element), got -10 N",
+            ),
+            (
+                "front_damper_curve",
+                serde_json::json!([[0.1, 10.0], [0.5, 100.0]]),
+                "front_damper_curve[0][0] must be part of a curve that contains the point [0, 0], got 0.1 m/s",
+            ),
+            (
+                "front_bump_stop",
+                serde_json::json!({"clearance_m": -0.01, "curve": [[0, 0], [0.01, 100]]}),
+                "front_bump_stop.clearance_m must be in [0, 1] m, got -0.01 m",
+            ),
+            (
+                "rear_rebound_stop",
+                serde_json::json!({"clearance_m": 0.05, "curve": [[0, 0]]}),
+                "rear_rebound_stop.curve (number of points) must be at least 2 points [x, y], got 1 points",
+            ),
+            (
+                "front_rebound_stop",
+                serde_json::json!({"clearance_m": 0.05, "curve": [[0, 0], [0.01, 100], [0.01, 200]]}),
+                "front_rebound_stop.curve[2][0] must be greater than the previous point's x (strictly increasing), got 0.01 m",
+            ),
+            (
+                "rear_bump_stop",
+                serde_json::json!({"clearance_m": 0.05, "curve": [[0, 5], [0.01, 100]]}),
+                "rear_bump_stop.curve[0][1] must be 0 (a stop curve starts at [0, 0]), got 5 N",
+            ),
+        ];
+        for (field, value, want) in cases {
+            let mut v = base.clone();
+            v[field] = value;
+            let e = VehicleParams::from_json(&v.to_string(), "car.json")
+                .unwrap_err()
+                .to_string();
+            assert_eq!(e, want);
+            // One line.
+            assert!(!e.contains('\n'));
+        }
+        // Unknown fields inside a stop are refused; a stop without its curve too.
+        let mut v = base.clone();
+        v["front_bump_stop"]["stiffness"] = 1.0.into();
+        let e = VehicleParams::from_json(&v.to_string(), "car.json")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("unknown field `stiffness`"), "{e}");
+        let mut v = base;
+        v["front_bump_stop"] = serde_json::json!({"clearance_m": 0.03});
+        let e = VehicleParams::from_json(&v.to_string(), "car.json")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("missing field `curve`"), "{e}");
+    }
+
+    #[test]
     fn bad_values_in_json_name_the_field() {
         let mut v: serde_json::Value = serde_json::from_str(crate::PAPER_VEHICLE_JSON).unwrap();
         v["tires"]["rear"]["vertical_stiffness_n_per_m"] = (-5.0).into();

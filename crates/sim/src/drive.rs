@@ -663,6 +663,46 @@ mod tests {
         )
     }
 
+    /// The suspension-element statistics and the Newmark iteration counts are in the summary
+    /// JSON of a vehicle with nonlinear elements, and absent (the JSON as before) without.
+    #[test]
+    fn summary_json_carries_suspension_elements_only_when_present() {
+        let nonlinear = ridesim_model::builtin_vehicle("sedan-nonlinear").unwrap();
+        for (vehicle, present) in [(paper_vehicle_case(), false), (nonlinear, true)] {
+            let drive = Drive::new(
+                Case::vehicle_as_given(vehicle),
+                RoadSource::class(Iso8608Class::D),
+                90.0,
+                DriveLength::Meters(150.0),
+                &DriveSettings::default(),
+            )
+            .unwrap();
+            let outcome = drive.simulate().unwrap();
+            let v = drive.summary_json(&outcome, None);
+            assert_eq!(v.get("newmark_iterations").is_some(), present, "{v}");
+            for w in ["fl", "fr", "rl", "rr"] {
+                let e = &v["wheels"][w]["suspension_elements"];
+                assert_eq!(!e.is_null(), present, "{w}: {v}");
+                if present {
+                    assert!(e["peak_compression_m"].as_f64().unwrap() > 0.0);
+                    assert!(e["bump_stop_contact_fraction"].as_f64().unwrap() >= 0.0);
+                }
+            }
+            if present {
+                let it = &v["newmark_iterations"];
+                assert_eq!(it["unconverged_steps"], 0, "{it}");
+                assert!(it["iterations"].as_u64().unwrap() >= it["steps"].as_u64().unwrap());
+                // A class D road at 90 km/h reaches the front bump stops.
+                let fl = &v["wheels"]["fl"]["suspension_elements"];
+                assert!(fl["bump_stop_peak_force_n"].as_f64().unwrap() > 0.0, "{fl}");
+            }
+        }
+    }
+
+    fn paper_vehicle_case() -> ridesim_model::VehicleParams {
+        ridesim_model::paper_vehicle()
+    }
+
     #[test]
     fn options_are_named_with_their_units() {
         let e = c_drive(0.0, DriveLength::Default).unwrap_err();
