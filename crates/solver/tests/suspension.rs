@@ -805,3 +805,27 @@ fn linear_damper_curve_matches_the_linear_damper() {
         }
     }
 }
+
+/// RK4's stability limit takes the stiffest segments of the stops and the steepest damper
+/// segment into account, and still allows the usual steps for the `sedan-nonlinear` preset.
+#[test]
+fn rk4_stability_limit_with_the_elements() {
+    let linear = Model::new(&paper_vehicle(), ModelOptions::default()).unwrap();
+    let nl = Model::new(
+        &ridesim_model::builtin_vehicle("sedan-nonlinear").unwrap(),
+        ModelOptions::default(),
+    )
+    .unwrap();
+    let opts = SolverOptions {
+        scheme: Scheme::Rk4,
+        dt_s: 1e-3,
+        contact: Contact::Unilateral,
+    };
+    let (h_linear, _) = Integrator::new(&linear, opts).unwrap().rk4_stability_limit();
+    let (h_nl, _) = Integrator::new(&nl, opts).unwrap().rk4_stability_limit();
+    if print() {
+        println!("rk4 stability limit: paper {h_linear:.5} s, sedan-nonlinear {h_nl:.5} s");
+    }
+    assert!(h_nl < h_linear, "{h_nl} {h_linear}");
+    assert!(h_nl > 2e-3, "{h_nl}");
+}
