@@ -947,6 +947,9 @@ impl<'m> Integrator<'m> {
         observer: &mut dyn Observer,
     ) -> SolverResult<Flow> {
         let mut s = self.sample(step, speed, q, v, a, y, yd, loads);
+        if let Some(nl) = &self.nonlinear {
+            Self::add_element_forces(&mut s.wheels, nl, q, v);
+        }
         if let Some(nodes) = nodes {
             self.add_load_jumps(&mut s, nodes);
         }
@@ -980,25 +983,12 @@ impl<'m> Integrator<'m> {
             roll_acc_rad_per_s2: a[Dof::Roll.index()],
             pitch_acc_rad_per_s2: a[Dof::Pitch.index()],
         };
-        let forces = self.nonlinear.as_ref().map(|nl| {
-            let s = -(nl.g.transpose() * q);
-            let sd = -(nl.g.transpose() * v);
-            nl.forces(&s, &sd, 0.0)
-        });
         let wheels = Corners::from_fn(|w| {
             let i = w.index();
             let r = wheel_row(w);
             let c = &self.model.corners[w];
             let body_corner = q[0] + c.y_m * q[1] - c.x_m * q[2];
             let compression_rate = v[r] - (v[0] + c.y_m * v[1] - c.x_m * v[2]);
-            let (damper, bump, rebound) = match &forces {
-                None => (self.damper_rate[i] * compression_rate, 0.0, 0.0),
-                Some(f) => (
-                    f.damper[i] + self.damper_rate[i] * compression_rate,
-                    f.bump[i],
-                    f.rebound[i],
-                ),
-            };
             let total = match self.options.contact {
                 Contact::Linear => loads[i],
                 Contact::Unilateral => loads[i].max(0.0),
@@ -1017,9 +1007,9 @@ impl<'m> Integrator<'m> {
                 load_jump_n: 0.0,
                 load_jump_at: 0.0,
                 compression_rate_m_per_s: compression_rate,
-                damper_force_n: damper,
-                bump_stop_force_n: bump,
-                rebound_stop_force_n: rebound,
+                damper_force_n: self.damper_rate[i] * compression_rate,
+                bump_stop_force_n: 0.0,
+                rebound_stop_force_n: 0.0,
             }
         });
         StepSample {
@@ -1034,6 +1024,8 @@ impl<'m> Integrator<'m> {
     /// Newmark's iteration on the nonlinear suspension forces in one step and contact pattern:
     /// from the linear solve `u_lin` (no nonlinear force) and the step-start state, the end
     /// displacement, the number of Newton iterations and whether they converged (module docs).
+    /// Kept out of line so that the linear step's loop stays as tight as it was.
+    #[inline(never)]
     fn newton(
         &self,
         pat: &Pattern,
@@ -1072,6 +1064,20 @@ impl<'m> Integrator<'m> {
         }
         let n = nl.forces(&s, &(s * rate + sd_offset), rate).total;
         (u_lin + pat.wg * n, iterations, converged)
+    }
+
+    /// Adds the nonlinear element forces at a sample's state to its wheels (out of line: the
+    /// linear path does not need it).
+    #[inline(never)]
+    fn add_element_forces(wheels: &mut Corners<WheelState>, nl: &Nonlinear, q: &Vec7, v: &Vec7) {
+        let s = -(nl.g.transpose() * q);
+        let sd = -(nl.g.transpose() * v);
+        let f = nl.forces(&s, &sd, 0.0);
+        for (i, w) in wheels.0.iter_mut().enumerate() {
+            w.damper_force_n += f.damper[i];
+            w.bump_stop_force_n = f.bump[i];
+            w.rebound_stop_force_n = f.rebound[i];
+        }
     }
 
     /// The counts of Newmark's iteration on the nonlinear suspension forces in the runs so far:
