@@ -3,7 +3,10 @@
 //! The linear 7-DOF full-car ride model of ridesim: vehicle and tire parameters
 //! ([`VehicleParams`], [`Tire`], [`TireSet`]), the paper's presets, the matrices
 //! `M q̈ + C q̇ + K q = K_r y + C_r ẏ` assembled from corner geometry ([`Model`]), static
-//! equilibrium and tire loads, modal analysis ([`Mode`]) and frequency response.
+//! equilibrium and tire loads, modal analysis ([`Mode`]) and frequency response; optional
+//! nonlinear suspension elements per axle ([`SuspensionElements`]: a damper [`Curve`], bump and
+//! rebound stops [`StopSpec`]; docs/suspension.md) and the built-in vehicles by name
+//! ([`builtin_vehicle`]: `paper`, `sedan-nonlinear`).
 //!
 //! Coordinates are q = [heave, roll, pitch, FL, FR, RL, RR] ([`Dof`]) in ISO 8855 axes
 //! (x forward, y left, z up; roll positive = left side up, pitch positive = nose down), all SI.

@@ -821,7 +821,9 @@ fn rk4_stability_limit_with_the_elements() {
         dt_s: 1e-3,
         contact: Contact::Unilateral,
     };
-    let (h_linear, _) = Integrator::new(&linear, opts).unwrap().rk4_stability_limit();
+    let (h_linear, _) = Integrator::new(&linear, opts)
+        .unwrap()
+        .rk4_stability_limit();
     let (h_nl, _) = Integrator::new(&nl, opts).unwrap().rk4_stability_limit();
     if print() {
         println!("rk4 stability limit: paper {h_linear:.5} s, sedan-nonlinear {h_nl:.5} s");
