@@ -3,7 +3,10 @@
 //! The linear 7-DOF full-car ride model of ridesim: vehicle and tire parameters
 //! ([`VehicleParams`], [`Tire`], [`TireSet`]), the paper's presets, the matrices
 //! `M q̈ + C q̇ + K q = K_r y + C_r ẏ` assembled from corner geometry ([`Model`]), static
-//! equilibrium and tire loads, modal analysis ([`Mode`]) and frequency response.
+//! equilibrium and tire loads, modal analysis ([`Mode`]) and frequency response; optional
+//! nonlinear suspension elements per axle ([`SuspensionElements`]: a damper [`Curve`], bump and
+//! rebound stops [`StopSpec`]; docs/suspension.md) and the built-in vehicles by name
+//! ([`builtin_vehicle`]: `paper`, `sedan-nonlinear`).
 //!
 //! Coordinates are q = [heave, roll, pitch, FL, FR, RL, RR] ([`Dof`]) in ISO 8855 axes
 //! (x forward, y left, z up; roll positive = left side up, pitch positive = nose down), all SI.
@@ -37,6 +40,7 @@ mod modal;
 mod model;
 mod params;
 mod presets;
+mod suspension;
 mod wheel;
 
 pub use error::{ModelError, ModelResult, readable};
@@ -51,9 +55,11 @@ pub use params::{
     tires_from_json,
 };
 pub use presets::{
-    PAPER_SCENARIOS_JSON, PAPER_TIRES_JSON, PAPER_VEHICLE_JSON, Scenario, find_tire,
-    paper_scenario, paper_scenarios, paper_tires, paper_vehicle, scenario_tire_set,
+    BUILTIN_VEHICLES, PAPER_SCENARIOS_JSON, PAPER_TIRES_JSON, PAPER_VEHICLE_JSON,
+    SEDAN_NONLINEAR_VEHICLE_JSON, Scenario, builtin_vehicle, find_tire, paper_scenario,
+    paper_scenarios, paper_tires, paper_vehicle, scenario_tire_set,
 };
+pub use suspension::{Curve, StopSpec, SuspensionElements};
 pub use wheel::{Axle, Corners, Dof, Side, Wheel, WheelInput};
 
 /// The README's example, compiled and run as a doc test so that it stays correct.

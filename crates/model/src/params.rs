@@ -2,6 +2,7 @@
 //! validation, and JSON loading with `deny_unknown_fields`.
 
 use crate::error::{ModelError, ModelResult};
+use crate::suspension::{Curve, StopSpec, SuspensionElements};
 use crate::wheel::Axle;
 use serde::{Deserialize, Serialize};
 
@@ -192,6 +193,28 @@ pub struct VehicleParams {
     pub rear_anti_roll_bar_n_m_per_rad: f64,
     /// The tires fitted (front and rear).
     pub tires: TireSet,
+    /// Front damper curve per wheel: force N (positive opposing compression) vs compression
+    /// velocity m/s (positive = wheel moving up towards the body), `[[v, F], ...]` through
+    /// (0, 0). Replaces `front_damper_n_s_per_m` in the time-domain solver. Default none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub front_damper_curve: Option<Curve>,
+    /// Rear damper curve per wheel (as `front_damper_curve`). Default none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rear_damper_curve: Option<Curve>,
+    /// Front bump stop per wheel (acts when the compression from static exceeds its
+    /// clearance). Default none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub front_bump_stop: Option<StopSpec>,
+    /// Rear bump stop per wheel. Default none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rear_bump_stop: Option<StopSpec>,
+    /// Front rebound stop per wheel (acts when the extension from static exceeds its
+    /// clearance). Default none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub front_rebound_stop: Option<StopSpec>,
+    /// Rear rebound stop per wheel. Default none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rear_rebound_stop: Option<StopSpec>,
 }
 
 pub(crate) fn check_finite(field: &str, value: f64, unit: &'static str) -> ModelResult<()> {
@@ -346,6 +369,32 @@ impl VehicleParams {
         }
     }
 
+    /// The nonlinear suspension elements of an axle (damper curve, bump and rebound stops).
+    pub fn suspension_elements(&self, axle: Axle) -> SuspensionElements {
+        let (damper, bump, rebound) = match axle {
+            Axle::Front => (
+                &self.front_damper_curve,
+                &self.front_bump_stop,
+                &self.front_rebound_stop,
+            ),
+            Axle::Rear => (
+                &self.rear_damper_curve,
+                &self.rear_bump_stop,
+                &self.rear_rebound_stop,
+            ),
+        };
+        SuspensionElements {
+            damper: damper.clone(),
+            bump_stop: bump.clone(),
+            rebound_stop: rebound.clone(),
+        }
+    }
+
+    /// Whether any nonlinear suspension element is given.
+    pub fn has_nonlinear_elements(&self) -> bool {
+        Axle::ALL.iter().any(|&a| self.suspension_elements(a).any())
+    }
+
     /// Checks every parameter against its physical range.
     ///
     /// # Errors
@@ -465,6 +514,24 @@ impl VehicleParams {
         }
         self.tires.front.validate("tires.front")?;
         self.tires.rear.validate("tires.rear")?;
+        for (field, curve) in [
+            ("front_damper_curve", &self.front_damper_curve),
+            ("rear_damper_curve", &self.rear_damper_curve),
+        ] {
+            if let Some(c) = curve {
+                c.validate_damper(field)?;
+            }
+        }
+        for (field, stop) in [
+            ("front_bump_stop", &self.front_bump_stop),
+            ("rear_bump_stop", &self.rear_bump_stop),
+            ("front_rebound_stop", &self.front_rebound_stop),
+            ("rear_rebound_stop", &self.rear_rebound_stop),
+        ] {
+            if let Some(s) = stop {
+                s.validate(field)?;
+            }
+        }
         Ok(())
     }
 
@@ -671,6 +738,67 @@ mod tests {
             let e = p.validate().unwrap_err().to_string();
             assert!(e.starts_with(&format!("{name} must be in [")), "{e}");
         }
+    }
+
+    #[test]
+    fn bad_suspension_elements_in_json_name_the_field() {
+        let base: serde_json::Value =
+            serde_json::from_str(crate::SEDAN_NONLINEAR_VEHICLE_JSON).unwrap();
+        let cases: [(&str, serde_json::Value, &str); 6] = [
+            (
+                "rear_damper_curve",
+                serde_json::json!([[-1.0, -100.0], [0.0, 0.0], [0.5, -10.0]]),
+                "rear_damper_curve[2][1] must be >= the previous point's force (non-decreasing: a passive element), got -10 N",
+            ),
+            (
+                "front_damper_curve",
+                serde_json::json!([[0.1, 10.0], [0.5, 100.0]]),
+                "front_damper_curve[0][0] must be part of a curve that contains the point [0, 0], got 0.1 m/s",
+            ),
+            (
+                "front_bump_stop",
+                serde_json::json!({"clearance_m": -0.01, "curve": [[0, 0], [0.01, 100]]}),
+                "front_bump_stop.clearance_m must be in [0, 1] m, got -0.01 m",
+            ),
+            (
+                "rear_rebound_stop",
+                serde_json::json!({"clearance_m": 0.05, "curve": [[0, 0]]}),
+                "rear_rebound_stop.curve (number of points) must be at least 2 points [x, y], got 1 points",
+            ),
+            (
+                "front_rebound_stop",
+                serde_json::json!({"clearance_m": 0.05, "curve": [[0, 0], [0.01, 100], [0.01, 200]]}),
+                "front_rebound_stop.curve[2][0] must be greater than the previous point's x (strictly increasing), got 0.01 m",
+            ),
+            (
+                "rear_bump_stop",
+                serde_json::json!({"clearance_m": 0.05, "curve": [[0, 5], [0.01, 100]]}),
+                "rear_bump_stop.curve[0][1] must be 0 (a stop curve starts at [0, 0]), got 5 N",
+            ),
+        ];
+        for (field, value, want) in cases {
+            let mut v = base.clone();
+            v[field] = value;
+            let e = VehicleParams::from_json(&v.to_string(), "car.json")
+                .unwrap_err()
+                .to_string();
+            assert_eq!(e, want);
+            // One line.
+            assert!(!e.contains('\n'));
+        }
+        // Unknown fields inside a stop are refused; a stop without its curve too.
+        let mut v = base.clone();
+        v["front_bump_stop"]["stiffness"] = 1.0.into();
+        let e = VehicleParams::from_json(&v.to_string(), "car.json")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("unknown field `stiffness`"), "{e}");
+        let mut v = base;
+        v["front_bump_stop"] = serde_json::json!({"clearance_m": 0.03});
+        let e = VehicleParams::from_json(&v.to_string(), "car.json")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("missing field `curve`"), "{e}");
     }
 
     #[test]

@@ -474,7 +474,8 @@ impl Drive {
             solver.dt_s,
             self.settings.settle_s,
             self.model.static_tire_load_n,
-        );
+        )
+        .with_suspension_elements(self.model.has_nonlinear_elements());
         let mut events = crate::road_events::EventObservers::new(
             self.road.spec(),
             self.start_m,
@@ -494,8 +495,10 @@ impl Drive {
                 &mut tee,
             )?
         };
+        let mut summary = stats.summary();
+        summary.newmark_iterations = integ.iteration_stats();
         Ok(DriveOutcome {
-            summary: stats.summary(),
+            summary,
             steps_done: done,
             steps: self.steps,
             events: events.reports(),
@@ -753,6 +756,46 @@ mod tests {
             length,
             &DriveSettings::default(),
         )
+    }
+
+    /// The suspension-element statistics and the Newmark iteration counts are in the summary
+    /// JSON of a vehicle with nonlinear elements, and absent (the JSON as before) without.
+    #[test]
+    fn summary_json_carries_suspension_elements_only_when_present() {
+        let nonlinear = ridesim_model::builtin_vehicle("sedan-nonlinear").unwrap();
+        for (vehicle, present) in [(paper_vehicle_case(), false), (nonlinear, true)] {
+            let drive = Drive::new(
+                Case::vehicle_as_given(vehicle),
+                RoadSource::class(Iso8608Class::D),
+                90.0,
+                DriveLength::Meters(150.0),
+                &DriveSettings::default(),
+            )
+            .unwrap();
+            let outcome = drive.simulate().unwrap();
+            let v = drive.summary_json(&outcome, None);
+            assert_eq!(v.get("newmark_iterations").is_some(), present, "{v}");
+            for w in ["fl", "fr", "rl", "rr"] {
+                let e = &v["wheels"][w]["suspension_elements"];
+                assert_eq!(!e.is_null(), present, "{w}: {v}");
+                if present {
+                    assert!(e["peak_compression_m"].as_f64().unwrap() > 0.0);
+                    assert!(e["bump_stop_contact_fraction"].as_f64().unwrap() >= 0.0);
+                }
+            }
+            if present {
+                let it = &v["newmark_iterations"];
+                assert_eq!(it["unconverged_steps"], 0, "{it}");
+                assert!(it["iterations"].as_u64().unwrap() >= it["steps"].as_u64().unwrap());
+                // A class D road at 90 km/h reaches the front bump stops.
+                let fl = &v["wheels"]["fl"]["suspension_elements"];
+                assert!(fl["bump_stop_peak_force_n"].as_f64().unwrap() > 0.0, "{fl}");
+            }
+        }
+    }
+
+    fn paper_vehicle_case() -> ridesim_model::VehicleParams {
+        ridesim_model::paper_vehicle()
     }
 
     #[test]

@@ -163,7 +163,7 @@ pub fn frf_columns(model: &Model, f_hz: &[f64]) -> Vec<(String, Vec<f64>)> {
         .map(|w| format!("tire_load_{}_n", w.key()))
         .collect();
     outputs.extend(["heave_acc_m_s2", "roll_acc_rad_s2", "pitch_acc_rad_s2"].map(String::from));
-    let mut mag = vec![vec![Vec::with_capacity(f_hz.len()); 4]; outputs.len()];
+    let mut mag: Vec<Vec<Vec<f64>>> = (0..outputs.len()).map(|_| vec![Vec::new(); 4]).collect();
     let mut phase = mag.clone();
     for &f in f_hz {
         let w = 2.0 * PI * f;
