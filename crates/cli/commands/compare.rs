@@ -10,7 +10,7 @@ use anyhow::{Result, bail};
 use clap::Args;
 use ridesim_road::Iso8608Class;
 use ridesim_sim::output::StagedDir;
-use ridesim_sim::report::write_report;
+use ridesim_sim::report::{ReportOptions, shell_join, write_report_with};
 use ridesim_sim::{
     CancelToken, RoadSource, SimError, Study, StudyOptions, StudyRoad, select_models,
 };
@@ -198,7 +198,12 @@ pub fn run(args: CompareArgs, cancel: &CancelToken) -> Result<()> {
         Err(SimError::Cancelled) => return Err(interrupted(staged)),
         r => r?,
     };
-    write_report(staged.path(), &study, &sweep, envelope.as_ref())?;
+    let report = ReportOptions {
+        command_line: Some(shell_join(
+            std::env::args_os().map(|a| a.to_string_lossy().into_owned()),
+        )),
+    };
+    write_report_with(staged.path(), &study, &sweep, envelope.as_ref(), &report)?;
     if cancel.is_cancelled() {
         return Err(interrupted(staged));
     }

@@ -708,6 +708,8 @@ pub fn envelope_plot(envelope: &Envelope) -> LineChart {
                 .collect(),
             dashed: t.scenario.is_none(),
             color: i,
+            marker: crate::plot::chart::Marker::nth(i),
+            y_err: Vec::new(),
         })
         .collect();
     let o = &envelope.options;

@@ -40,6 +40,7 @@ pub mod case;
 pub mod drive;
 pub mod envelope;
 mod error;
+pub mod html;
 pub mod ladder;
 pub mod modal;
 pub mod output;

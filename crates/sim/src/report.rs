@@ -1,13 +1,16 @@
 //! The report of a study, as `ridesim compare` writes it into its output folder:
 //! `summary.json` (settings, every run, the aggregates), `summary.csv` (one row per run, mean
-//! and CI rows per aggregate), `report.md` (findings, ranked tables, modal table) and the plots
-//! (DLC per tire set, comfort vs road holding, lift-off vs speed, modal heatmap; SVG and PNG).
+//! and CI rows per aggregate), `report.md` (findings, ranked tables, vehicle and tire
+//! parameters, model options, version and command line, modal table), the plots (DLC per tire
+//! set, comfort vs road holding, lift-off vs speed, modal heatmap; SVG and PNG) and
+//! `report.html`, the same report as one self-contained page for a design review (findings
+//! first, every figure embedded as a `data:` URI; see [`report_html`]).
 
 use crate::case::Case;
 use crate::envelope::Envelope;
 use crate::error::{SimError, SimResult};
 use crate::modal::CaseModes;
-use crate::plot::chart::{FlaggedLineChart, LineChart, Scatter, Series};
+use crate::plot::chart::{FlaggedLineChart, LineChart, Marker, Scatter, Series};
 use crate::plot::save;
 use crate::robustness::{Verdict, cell_findings, cell_rows, paired_front_dlc, robustness};
 use crate::study::{AggRow, Study, StudyCase, StudyResult, metrics};
@@ -16,8 +19,53 @@ use serde_json::{Value, json};
 use std::fmt::Write as _;
 use std::path::Path;
 
+/// What the report says about how it was made, beyond the study itself.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct ReportOptions {
+    /// The exact command line that ran the study (shell-quoted, see [`shell_join`]), if known;
+    /// the library cannot know its caller's argv.
+    pub command_line: Option<String>,
+}
+
+/// The ridesim version the report names: the package version, plus the git commit when the
+/// build environment set `RIDESIM_GIT_COMMIT` (no build script: building outside git works).
+pub fn version() -> String {
+    match option_env!("RIDESIM_GIT_COMMIT") {
+        Some(c) if !c.trim().is_empty() => {
+            format!("{} (commit {})", env!("CARGO_PKG_VERSION"), c.trim())
+        }
+        _ => env!("CARGO_PKG_VERSION").to_string(),
+    }
+}
+
+/// `args` joined into one POSIX-shell command line: an argument of only
+/// `A–Z a–z 0–9 _ - . / , : = + @ %` stays bare, any other (spaces, quotes, `$`, `<`, empty)
+/// is single-quoted, a `'` inside written `'\''`. Pasting the result into `sh` gives back the
+/// same arguments.
+pub fn shell_join<I, S>(args: I) -> String
+where
+    I: IntoIterator<Item = S>,
+    S: AsRef<str>,
+{
+    args.into_iter()
+        .map(|a| {
+            let a = a.as_ref();
+            let bare = !a.is_empty()
+                && a.chars()
+                    .all(|c| c.is_ascii_alphanumeric() || "_-./,:=+@%".contains(c));
+            if bare {
+                a.to_string()
+            } else {
+                format!("'{}'", a.replace('\'', "'\\''"))
+            }
+        })
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
 /// Writes the whole report into the folder `dir` (which must exist): summary.json,
-/// summary.csv, report.md and the plots.
+/// summary.csv, report.md, the plots and report.html, with no command line
+/// ([`write_report_with`]).
 ///
 /// # Errors
 /// A write or drawing error.
@@ -26,6 +74,20 @@ pub fn write_report(
     study: &Study,
     sweep: &StudyResult,
     envelope: Option<&Envelope>,
+) -> SimResult<()> {
+    write_report_with(dir, study, sweep, envelope, &ReportOptions::default())
+}
+
+/// As [`write_report`], with what `options` says about the run (the command line).
+///
+/// # Errors
+/// A write or drawing error.
+pub fn write_report_with(
+    dir: &Path,
+    study: &Study,
+    sweep: &StudyResult,
+    envelope: Option<&Envelope>,
+    options: &ReportOptions,
 ) -> SimResult<()> {
     let opts = study.settings.model_options();
     let (modal_md, modal) = modal_table(&study.cases, opts)?;
@@ -53,10 +115,8 @@ pub fn write_report(
         std::io::Write::flush(&mut w).map_err(io)?;
     }
     write("summary.csv", &summary_csv(sweep)?)?;
-    write(
-        "report.md",
-        report_md(study, sweep, &modal_md, envelope).as_bytes(),
-    )?;
+    let md = report_md_with(study, sweep, &modal_md, envelope, options);
+    write("report.md", md.as_bytes())?;
     plots(dir, study, sweep, &modal, opts.tire_damping)?;
     if let Some(e) = envelope {
         for ext in ["svg", "png"] {
@@ -66,7 +126,142 @@ pub fn write_report(
             )?;
         }
     }
+    let mut figures = Vec::new();
+    for (stem, caption) in figure_list(study, envelope.is_some()) {
+        let file = format!("{stem}.svg");
+        let path = dir.join(&file);
+        let svg = std::fs::read(&path)
+            .map_err(|e| SimError::io(format!("cannot read {}", path.display()), e))?;
+        figures.push(ReportFigure { file, caption, svg });
+    }
+    write("report.html", report_html(&md, &figures).as_bytes())?;
     Ok(())
+}
+
+/// One figure of the HTML report: its SVG file name, caption and bytes.
+pub struct ReportFigure {
+    /// The SVG file's name in the report folder (e.g. `dlc_by_tire_set.svg`).
+    pub file: String,
+    /// What the figure shows.
+    pub caption: String,
+    /// The SVG document.
+    pub svg: Vec<u8>,
+}
+
+/// The report's figures: file stem and caption, in the order report.md lists them.
+fn figure_list(study: &Study, envelope: bool) -> Vec<(&'static str, String)> {
+    let headline = study.headline_model();
+    let v = mid(&study.speeds_kmh);
+    let mut f = vec![
+        (
+            "dlc_by_tire_set",
+            format!(
+                "Front and rear DLC per tire set for each road at {v:.0} km/h, relative to the first set (model {headline})"
+            ),
+        ),
+        (
+            "tradeoff",
+            format!(
+                "Comfort (Wk RMS) against road holding (front DLC) per tire set (model {headline})"
+            ),
+        ),
+        (
+            "liftoff_vs_speed",
+            format!("Lift-off fraction against speed on the roughest road (model {headline})"),
+        ),
+        (
+            "modes_heatmap",
+            "Natural frequencies per mode and tire set (the paper's Fig. 4)".to_string(),
+        ),
+    ];
+    if envelope {
+        f.push((
+            "envelope",
+            format!("The safe-speed envelope per tire set and road class (model {headline})"),
+        ));
+    }
+    f
+}
+
+/// The `## ` sections of a Markdown text: the text before the first (heading `""`) and each
+/// section's heading and body (heading line included).
+fn md_sections(md: &str) -> Vec<(String, String)> {
+    let mut out: Vec<(String, String)> = vec![(String::new(), String::new())];
+    for line in md.lines() {
+        if let Some(h) = line.strip_prefix("## ") {
+            out.push((h.trim().to_string(), String::new()));
+        }
+        let last = out.last_mut().expect("a section");
+        last.1.push_str(line);
+        last.1.push('\n');
+    }
+    out
+}
+
+/// report.html: the report as one self-contained page (nothing loaded from anywhere; every
+/// text escaped). It opens with the findings (the robustness section, then the headline
+/// model's findings), then the vehicle and tire parameters, the model options of every rung,
+/// the version and command line, a validity legend, every other section of `md` (report.md's
+/// text) in its order, and every figure embedded as a `data:image/svg+xml;base64` image.
+pub fn report_html(md: &str, figures: &[ReportFigure]) -> String {
+    let sections = md_sections(md);
+    let first = |p: &str| sections.iter().position(|(h, _)| h.starts_with(p));
+    let mut order: Vec<usize> = Vec::new();
+    for p in [
+        "Robustness",
+        "Findings (model",
+        "Vehicle",
+        "Tires",
+        "Model options",
+        "Version",
+    ] {
+        if let Some(i) = first(p) {
+            order.push(i);
+        }
+    }
+    // The preamble's title line goes first; its paragraphs (definitions) after the findings.
+    let (title, intro) = sections[0]
+        .1
+        .split_once('\n')
+        .unwrap_or((sections[0].1.as_str(), ""));
+    let mut body = crate::html::markdown(title);
+    for &i in order.iter().take(2) {
+        body.push_str(&crate::html::markdown(&sections[i].1));
+    }
+    body.push_str("<h2 id=\"about-the-numbers\">About the numbers</h2>\n");
+    body.push_str(&crate::html::markdown(intro));
+    body.push_str(
+        "<p class=\"legend\"><strong>Validity legend.</strong> <span class=\"flag\">⚠ highlighted cells</span> \
+         are outside what the model represents: <code>airborne</code> = a wheel airborne more than 1 % of the time; \
+         <code>non_gaussian</code> = the spectral solution's Gaussian linear-contact assumption fails. \
+         Flagged cells are never the basis of a finding. In the figures a black ring marks a flagged point.</p>\n",
+    );
+    for &i in order.iter().skip(2) {
+        body.push_str(&crate::html::markdown(&sections[i].1));
+    }
+    for (i, (h, text)) in sections.iter().enumerate().skip(1) {
+        if !order.contains(&i) && !h.starts_with("Plots") {
+            body.push_str(&crate::html::markdown(text));
+        }
+    }
+    body.push_str("<h2 id=\"figures\">Figures</h2>\n<p>Plot conventions: solid line and filled marker = front axle, \
+        dashed line and open marker = rear axle; one colour and one marker shape per road (or tire set), drawn side by side where \
+        they would coincide; error bars = the 95 % confidence interval of the mean over the seeds; black ring = flagged. \
+        Each figure is also in the report folder as SVG and PNG.</p>\n");
+    for (k, f) in figures.iter().enumerate() {
+        let _ = write!(
+            body,
+            "<figure id=\"figure-{k}\"><img id=\"img-{}\" src=\"data:image/svg+xml;base64,{}\" alt=\"{}\">\
+             <figcaption>Figure {}: {} (<code>{}</code>)</figcaption></figure>\n",
+            crate::html::escape(f.file.trim_end_matches(".svg")),
+            crate::html::base64(&f.svg),
+            crate::html::escape(&f.caption),
+            k + 1,
+            crate::html::escape(&f.caption),
+            crate::html::escape(&f.file),
+        );
+    }
+    crate::html::page("ridesim compare report", &body)
 }
 
 /// The `summary.json` document: settings, every run, the aggregates, the robustness analysis
@@ -406,18 +601,223 @@ fn envelope_md(e: &Envelope, headline: &str) -> String {
     s
 }
 
-/// The report's Markdown text (`modal` is the modal table from [`modal_table`]).
+/// A user-given text (a name) made safe for a Markdown table cell: `|` escaped, line breaks
+/// as spaces.
+fn md_cell(text: &str) -> String {
+    text.replace('|', "\\|").replace(['\n', '\r'], " ")
+}
+
+/// The unit of a parameter from its name's suffix (the workspace's units-in-names rule).
+fn unit_of(field: &str) -> &'static str {
+    for (suffix, unit) in [
+        ("_n_m_per_rad", "N·m/rad"),
+        ("_n_s_per_m", "N·s/m"),
+        ("_n_per_m", "N/m"),
+        ("_kg_m2", "kg·m²"),
+        ("_kg", "kg"),
+        ("_pa", "Pa"),
+        ("_m", "m"),
+    ] {
+        if field.ends_with(suffix) {
+            return unit;
+        }
+    }
+    ""
+}
+
+/// The vehicle, tire and model-option sections of the report: every field of each distinct
+/// chassis (from its serde form, so no field is left out), every tire of every set, the
+/// options of every rung and what they make of each set's tires (tire damping, footprint).
+///
+/// # Errors
+/// None of its own; a set whose model cannot be built shows `–` in the rung table.
+pub fn parameters_md(study: &Study) -> String {
+    let mut s = String::new();
+    // Distinct chassis (the vehicle without its tires), with the sets that use each.
+    let mut chassis: Vec<(Value, Vec<&str>)> = Vec::new();
+    for c in &study.cases {
+        let mut v = serde_json::to_value(&c.case.vehicle).unwrap_or(Value::Null);
+        if let Some(o) = v.as_object_mut() {
+            o.remove("tires");
+        }
+        match chassis.iter_mut().find(|(x, _)| *x == v) {
+            Some((_, sets)) => sets.push(&c.label),
+            None => chassis.push((v, vec![&c.label])),
+        }
+    }
+    let _ = writeln!(s, "## Vehicle\n");
+    let _ = write!(s, "| parameter | unit |");
+    for (v, sets) in &chassis {
+        let name = v.get("name").and_then(Value::as_str).unwrap_or("vehicle");
+        let used = if chassis.len() > 1 {
+            format!(" (sets {})", sets.join(", "))
+        } else {
+            String::new()
+        };
+        let _ = write!(s, " {}{} |", md_cell(name), md_cell(&used));
+    }
+    let _ = write!(s, "\n|---|---|");
+    for _ in &chassis {
+        s.push_str("---|");
+    }
+    s.push('\n');
+    if let Some(Value::Object(first)) = chassis.first().map(|c| &c.0) {
+        for field in first.keys().filter(|k| *k != "name") {
+            let _ = write!(s, "| `{field}` | {} |", unit_of(field));
+            for (v, _) in &chassis {
+                let text = match v.get(field) {
+                    Some(Value::Number(n)) => n.to_string(),
+                    Some(Value::String(t)) => md_cell(t),
+                    Some(x) => md_cell(&x.to_string()),
+                    None => "–".into(),
+                };
+                let _ = write!(s, " {text} |");
+            }
+            s.push('\n');
+        }
+    }
+    let _ = writeln!(
+        s,
+        "\n## Tires\n\nEach set's tires as given (pressure gauge; the unloaded radius from the size designation where the tire gives none; \
+         static load per wheel from the vehicle at rest).\n"
+    );
+    let _ = writeln!(
+        s,
+        "| set | axle | tire | size | construction | pressure kPa | vertical stiffness N/m | damping N·s/m | unloaded radius m | static load N |\n|---|---|---|---|---|---|---|---|---|---|"
+    );
+    for c in &study.cases {
+        let model = ridesim_model::Model::new(&c.case.vehicle, ModelOptions::default()).ok();
+        for (axle, tire, wheel) in [
+            ("front", &c.case.vehicle.tires.front, Wheel::FL),
+            ("rear", &c.case.vehicle.tires.rear, Wheel::RL),
+        ] {
+            let radius = match (tire.unloaded_radius_m, tire.unloaded_radius()) {
+                (Some(r), _) => format!("{r}"),
+                (None, Ok(r)) => format!("{r:.4} (from size)"),
+                (None, Err(_)) => "–".into(),
+            };
+            let _ = writeln!(
+                s,
+                "| {} | {axle} | {} | {} | {} | {} | {} | {} | {radius} | {} |",
+                md_cell(&c.label),
+                md_cell(&tire.name),
+                md_cell(&tire.size),
+                serde_json::to_value(tire.construction)
+                    .ok()
+                    .and_then(|v| v.as_str().map(str::to_string))
+                    .unwrap_or_default(),
+                tire.pressure_pa / 1e3,
+                tire.vertical_stiffness_n_per_m,
+                tire.damping_n_s_per_m,
+                model.as_ref().map_or("–".into(), |m| format!(
+                    "{:.0}",
+                    m.static_tire_load_n[wheel]
+                )),
+            );
+        }
+    }
+    let _ = writeln!(
+        s,
+        "\n## Model options\n\nEach rung (model form) of the study. `tire damping` off drops c_t; a damping ratio replaces each tire's damping by \
+         c_t = 2·ζ·√(k_t·m_u); the footprint averages the road over the contact length (`static_deflection`: L = 2·√(2·R·δ)); \
+         the road band edge replaces the generated road's upper frequency.\n"
+    );
+    let _ = writeln!(
+        s,
+        "| model | tire damping | damping ratio ζ | footprint | road band upper edge cycles/m |\n|---|---|---|---|---|"
+    );
+    for m in &study.models {
+        let footprint = match m.footprint {
+            ridesim_model::Footprint::Point => "point".to_string(),
+            ridesim_model::Footprint::StaticDeflection => "static_deflection".to_string(),
+            ridesim_model::Footprint::Length { length_m } => format!("length {length_m} m"),
+        };
+        let _ = writeln!(
+            s,
+            "| `{}` | {} | {} | {footprint} | {} |",
+            md_cell(&m.name),
+            if m.tire_damping { "on" } else { "off" },
+            m.tire_damping_ratio
+                .map_or("– (the tire's own)".into(), |z| z.to_string()),
+            m.road_n_max_cycles_per_m
+                .map_or("the road's own".into(), |n| n.to_string()),
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\nWhat each rung makes of each set: the tire damping c_t per tire and the footprint length L per wheel (0 = point contact).\n"
+    );
+    let _ = writeln!(
+        s,
+        "| model | set | front c_t N·s/m | rear c_t N·s/m | front footprint mm | rear footprint mm |\n|---|---|---|---|---|---|"
+    );
+    for m in &study.models {
+        for c in &study.cases {
+            let row = match ridesim_model::Model::new(&c.case.vehicle, m.model_options()) {
+                Ok(model) => format!(
+                    "{:.0} | {:.0} | {:.1} | {:.1}",
+                    model.corners[Wheel::FL].tire_damping_n_s_per_m,
+                    model.corners[Wheel::RL].tire_damping_n_s_per_m,
+                    1e3 * model.footprint_length_m[Wheel::FL],
+                    1e3 * model.footprint_length_m[Wheel::RL],
+                ),
+                Err(_) => "– | – | – | –".into(),
+            };
+            let _ = writeln!(
+                s,
+                "| `{}` | {} | {row} |",
+                md_cell(&m.name),
+                md_cell(&c.label)
+            );
+        }
+    }
+    s.push('\n');
+    s
+}
+
+/// The version and command-line section of the report.
+fn version_md(options: &ReportOptions) -> String {
+    let mut s = format!("## Version and command line\n\nridesim {}\n\n", version());
+    match &options.command_line {
+        Some(c) => {
+            let _ = writeln!(s, "```\n{}\n```\n", c.replace("```", "` ` `"));
+        }
+        None => {
+            s.push_str("(command line not recorded: the report was written by the library)\n\n")
+        }
+    }
+    s
+}
+
+/// The report's Markdown text (`modal` is the modal table from [`modal_table`]), with no
+/// command line ([`report_md_with`]).
 pub fn report_md(
     study: &Study,
     sweep: &StudyResult,
     modal: &str,
     envelope: Option<&Envelope>,
 ) -> String {
+    report_md_with(study, sweep, modal, envelope, &ReportOptions::default())
+}
+
+/// The report's Markdown text, with what `options` says about the run.
+pub fn report_md_with(
+    study: &Study,
+    sweep: &StudyResult,
+    modal: &str,
+    envelope: Option<&Envelope>,
+    options: &ReportOptions,
+) -> String {
     let (cases, roads, speeds, seeds) =
         (&study.cases, &study.roads, &study.speeds_kmh, &study.seeds);
     let headline = study.headline_model();
     let mut s = String::new();
     let _ = writeln!(s, "# ridesim compare report\n");
+    let _ = writeln!(
+        s,
+        "ridesim {}; the command line, vehicle, tire and model parameters are near the end.\n",
+        version()
+    );
     let _ = writeln!(
         s,
         "{} runs: {} model forms × {} tire sets × {} roads × {} speeds × {} seeds, {:.0} m per run, {} dt = {} s, {} contact. \
@@ -469,8 +869,11 @@ pub fn report_md(
     for StudyCase { label, case: c } in cases.iter() {
         let _ = writeln!(
             s,
-            "| {label} | {} | {} | {} |",
-            c.vehicle.tires.front.name, c.vehicle.tires.rear.name, c.name
+            "| {} | {} | {} | {} |",
+            md_cell(label),
+            md_cell(&c.vehicle.tires.front.name),
+            md_cell(&c.vehicle.tires.rear.name),
+            md_cell(&c.name)
         );
     }
     s.push('\n');
@@ -577,6 +980,8 @@ pub fn report_md(
         }
         s.push('\n');
     }
+    s.push_str(&parameters_md(study));
+    s.push_str(&version_md(options));
     let _ = writeln!(s, "## Modal analysis of the tire sets\n\n{modal}");
     let _ = writeln!(
         s,
@@ -647,30 +1052,53 @@ pub fn plots(
     // the absolute values are in report.md).
     let mut series = Vec::new();
     let mut flagged_dlc = Vec::new();
+    // The classes' relative changes nearly coincide (the linear part of the DLC scales with the
+    // road's roughness): each road is drawn a little to the side of the tick, with its own
+    // marker shape, so that none hides another.
+    let width = 0.36_f64.min(0.12 * roads.len().saturating_sub(1) as f64);
+    let dodge = |ri: usize| {
+        if roads.len() > 1 {
+            -width / 2.0 + width * ri as f64 / (roads.len() - 1) as f64
+        } else {
+            0.0
+        }
+    };
     for (ri, road) in roads.iter().enumerate() {
         for (axle, dashed) in [("front", false), ("rear", true)] {
-            let rows: Vec<&AggRow> = sweep
+            let mut rows: Vec<&AggRow> = sweep
                 .aggregates
                 .iter()
                 .filter(|a| a.model == headline && a.road == road.label && a.speed_kmh == v)
                 .collect();
+            rows.sort_by(|a, b| idx(&a.tire_set).total_cmp(&idx(&b.tire_set)));
             let value = |a: &AggRow| {
                 if dashed {
-                    a.rear("dlc").0
+                    a.rear("dlc")
                 } else {
-                    a.front("dlc").0
+                    a.front("dlc")
                 }
             };
             let Some(reference) = rows
                 .iter()
                 .find(|a| a.tire_set == cases[0].label)
-                .map(|a| value(a))
+                .map(|a| value(a).0)
             else {
                 continue;
             };
             let pts: Vec<(f64, f64)> = rows
                 .iter()
-                .map(|a| (idx(&a.tire_set), 100.0 * (value(a) / reference - 1.0)))
+                .map(|a| {
+                    (
+                        idx(&a.tire_set) + dodge(ri),
+                        100.0 * (value(a).0 / reference - 1.0),
+                    )
+                })
+                .collect();
+            // The 95 % CI half-width of the set's mean DLC over the seeds, in % of the
+            // reference set's mean.
+            let y_err: Vec<f64> = rows
+                .iter()
+                .map(|a| 100.0 * value(a).1 / reference)
                 .collect();
             flagged_dlc.extend(
                 rows.iter()
@@ -683,12 +1111,15 @@ pub fn plots(
                 points: pts,
                 dashed,
                 color: ri,
+                marker: Marker::nth(ri),
+                y_err,
             });
         }
     }
     let dlc = LineChart {
         title: format!("Dynamic load coefficient per tire set at {v:.0} km/h, relative to {} (model {headline})", cases[0].label),
-        caption: "solid = front axle, dashed = rear axle; black ring = flagged (outside the model's validity); mean over seeds; same roads for every set".into(),
+        caption: "solid line, filled marker = front axle; dashed line, open marker = rear axle; one colour and marker shape per road, drawn side by side\n\
+                  bars = 95 % CI of the mean over seeds (differences between sets are tighter: same roads); black ring = flagged (outside the model's validity)".into(),
         x_label: "tire set".into(),
         y_label: format!("DLC change vs {} [%]", cases[0].label),
         series,
@@ -702,8 +1133,9 @@ pub fn plots(
         .aggregates
         .iter()
         .filter(|a| a.model == headline && a.road == tradeoff_road.label && a.speed_kmh == v)
-        // No error bars: the seed-to-seed scatter is common to all sets (same roads) and would
-        // overstate the uncertainty of their differences.
+        // Error bars: the 95 % CI of each mean over the seeds. The seed-to-seed scatter is
+        // largely common to all sets (same roads), so differences between sets are more
+        // precise than the bars suggest (the findings give the paired differences).
         .map(|a| {
             (
                 if a.flags.is_empty() {
@@ -713,14 +1145,20 @@ pub fn plots(
                 },
                 a.mean["heave_acc_wk_rms_m_s2"],
                 a.front("dlc").0,
-                0.0,
-                0.0,
+                a.ci95
+                    .get("heave_acc_wk_rms_m_s2")
+                    .copied()
+                    .filter(|c| c.is_finite())
+                    .unwrap_or(0.0),
+                Some(a.front("dlc").1)
+                    .filter(|c| c.is_finite())
+                    .unwrap_or(0.0),
             )
         })
         .collect();
     let trade = Scatter {
         title: format!("Comfort vs road holding, {} at {v:.0} km/h (model {headline})", tradeoff_road.label),
-        caption: "lower-left is better: less body acceleration (ISO 2631 Wk) and steadier front wheel loads; mean over seeds, same roads for every set".into(),
+        caption: "lower-left is better: less body acceleration (ISO 2631 Wk) and steadier front wheel loads; mean over seeds, bars = 95 % CI of the mean; same roads for every set".into(),
         x_label: "heave acceleration Wk RMS [m/s²]".into(),
         y_label: "front DLC".into(),
         points: pts,
@@ -739,6 +1177,8 @@ pub fn plots(
                 .collect(),
             dashed: false,
             color: i,
+            marker: Marker::nth(i),
+            y_err: Vec::new(),
         })
         .collect();
     let flagged_lift: Vec<(f64, f64)> = sweep

@@ -1,8 +1,61 @@
-//! Line and scatter charts on plotters' Cartesian axes (used by the compare report).
+//! Line and scatter charts on plotters' Cartesian axes (used by the compare report), with the
+//! report's plot conventions: a dashed line is drawn dashed in the plot *and* in its legend
+//! sample, every series has its own marker shape ([`Marker`]; a dashed series' markers are
+//! open), and a series may carry vertical error bars (the report's 95 % CI half-widths).
 
 use super::{DrawResult, Figure, series_color};
 use plotters::coord::Shift;
 use plotters::prelude::*;
+
+/// The marker shape of a series.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Marker {
+    /// A circle.
+    Circle,
+    /// A square.
+    Square,
+    /// A triangle pointing up.
+    TriangleUp,
+    /// A diamond.
+    Diamond,
+    /// A triangle pointing down.
+    TriangleDown,
+}
+
+impl Marker {
+    /// The shapes in the order series get them.
+    pub const ALL: [Marker; 5] = [
+        Marker::Circle,
+        Marker::Square,
+        Marker::TriangleUp,
+        Marker::Diamond,
+        Marker::TriangleDown,
+    ];
+
+    /// The `i`-th shape (cycling).
+    pub fn nth(i: usize) -> Marker {
+        Self::ALL[i % Self::ALL.len()]
+    }
+
+    /// The outline of the shape around (0, 0), backend pixels, `r` its half-size.
+    pub fn outline(self, r: i32) -> Vec<(i32, i32)> {
+        match self {
+            Marker::Circle => (0..16)
+                .map(|k| {
+                    let a = f64::from(k) * std::f64::consts::TAU / 16.0;
+                    (
+                        (f64::from(r) * a.cos()).round() as i32,
+                        (f64::from(r) * a.sin()).round() as i32,
+                    )
+                })
+                .collect(),
+            Marker::Square => vec![(-r, -r), (r, -r), (r, r), (-r, r)],
+            Marker::TriangleUp => vec![(0, -r - 1), (r + 1, r), (-r - 1, r)],
+            Marker::Diamond => vec![(0, -r - 1), (r + 1, 0), (0, r + 1), (-r - 1, 0)],
+            Marker::TriangleDown => vec![(0, r + 1), (r + 1, -r), (-r - 1, -r)],
+        }
+    }
+}
 
 /// One series of a line chart.
 pub struct Series {
@@ -10,10 +63,43 @@ pub struct Series {
     pub label: String,
     /// (x, y) points.
     pub points: Vec<(f64, f64)>,
-    /// Dashed line (drawn as markers joined by a thinner line).
+    /// Dashed line with open markers (solid line and filled markers otherwise).
     pub dashed: bool,
     /// Colour index into the series palette.
     pub color: usize,
+    /// Marker shape.
+    pub marker: Marker,
+    /// Vertical error bar half-width per point (same order as `points`; empty or non-finite
+    /// entries: no bar).
+    pub y_err: Vec<f64>,
+}
+
+/// Half-size of a series marker, px.
+const MARKER_R: i32 = 4;
+
+/// Draws `marker` at `p` (filled, or open with a white inside).
+fn marker_elements<DB: DrawingBackend>(
+    chart: &mut Axes<'_, DB>,
+    points: &[(f64, f64)],
+    marker: Marker,
+    color: RGBColor,
+    open: bool,
+) -> DrawResult<DB> {
+    let shape = marker.outline(MARKER_R);
+    let fill = if open { WHITE.filled() } else { color.filled() };
+    chart.draw_series(
+        points
+            .iter()
+            .map(|&p| EmptyElement::at(p) + Polygon::new(shape.clone(), fill)),
+    )?;
+    let mut closed = shape.clone();
+    closed.push(shape[0]);
+    chart.draw_series(
+        points.iter().map(|&p| {
+            EmptyElement::at(p) + PathElement::new(closed.clone(), color.stroke_width(2))
+        }),
+    )?;
+    Ok(())
 }
 
 /// A line chart with legend.
@@ -73,14 +159,22 @@ fn axes<'a, DB: DrawingBackend>(
     x_ticks: Option<&[String]>,
 ) -> Result<Axes<'a, DB>, DrawingAreaErrorKind<DB::ErrorType>> {
     root.fill(&WHITE)?;
-    let (top, bottom) = root.split_vertically(40);
+    // The caption may have several lines ('\n'), 14 px each.
+    let lines: Vec<&str> = caption.lines().collect();
+    let (top, bottom) = root.split_vertically(26 + 14 * lines.len().max(1) as i32);
     top.draw(&Text::new(
         title.clone(),
         (10, 4),
         ("sans-serif", 18).into_font(),
     ))?;
     let grey = ("sans-serif", 12).into_font().color(&RGBColor(70, 70, 70));
-    top.draw(&Text::new(caption.clone(), (10, 24), grey))?;
+    for (i, line) in lines.iter().enumerate() {
+        top.draw(&Text::new(
+            line.to_string(),
+            (10, 24 + 14 * i as i32),
+            grey.clone(),
+        ))?;
+    }
     let mut chart = ChartBuilder::on(&bottom)
         .margin(12)
         .x_label_area_size(40)
@@ -145,48 +239,72 @@ fn draw_line_chart<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
 ) -> DrawResult<DB> {
     {
-        let bounds = bounds(this.series.iter().flat_map(|s| s.points.iter().copied()));
+        let bounds = bounds(this.series.iter().flat_map(|s| {
+            s.points.iter().enumerate().flat_map(|(i, &(x, y))| {
+                let e = s
+                    .y_err
+                    .get(i)
+                    .copied()
+                    .filter(|e| e.is_finite())
+                    .unwrap_or(0.0);
+                [(x, y - e), (x, y + e)]
+            })
+        }));
         let labels = [&this.title, &this.caption, &this.x_label, &this.y_label];
         let mut chart = axes(root, labels, bounds, this.x_ticks.as_deref())?;
         for s in &this.series {
+            // Slightly transparent lines: where two series coincide, both stay visible.
             let color = series_color(s.color);
-            let dashed = s.dashed;
+            let line = color.mix(0.85).stroke_width(2);
+            let (dashed, marker) = (s.dashed, s.marker);
             let legend = move |(x, y): (i32, i32)| {
-                if dashed {
-                    PathElement::new(vec![(x, y), (x + 6, y)], color.stroke_width(2))
+                let shape: Vec<(i32, i32)> = marker.outline(MARKER_R - 1);
+                let mut closed = shape.clone();
+                closed.push(shape[0]);
+                // Dashed: three 5 px dashes; solid: the same three pieces, joined.
+                let seg: [(i32, i32); 3] = if dashed {
+                    [(0, 5), (9, 14), (18, 23)]
                 } else {
-                    PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
-                }
+                    [(0, 8), (8, 16), (16, 23)]
+                };
+                let piece = |k: usize| {
+                    PathElement::new(vec![(seg[k].0, 0), (seg[k].1, 0)], color.stroke_width(2))
+                };
+                let fill = if dashed {
+                    WHITE.filled()
+                } else {
+                    color.filled()
+                };
+                let centred =
+                    |v: &[(i32, i32)]| v.iter().map(|&(a, b)| (a + 11, b)).collect::<Vec<_>>();
+                EmptyElement::at((x, y))
+                    + piece(0)
+                    + piece(1)
+                    + piece(2)
+                    + Polygon::new(centred(&shape), fill)
+                    + PathElement::new(centred(&closed), color.stroke_width(1))
             };
             if s.dashed {
                 chart
-                    .draw_series(DashedLineSeries::new(
-                        s.points.clone(),
-                        6,
-                        4,
-                        color.stroke_width(2),
-                    ))?
+                    .draw_series(DashedLineSeries::new(s.points.clone(), 7, 5, line))?
                     .label(s.label.clone())
                     .legend(legend);
             } else {
                 chart
-                    .draw_series(LineSeries::new(s.points.clone(), color.stroke_width(2)))?
+                    .draw_series(LineSeries::new(s.points.clone(), line))?
                     .label(s.label.clone())
                     .legend(legend);
             }
-            let marker = if s.dashed { 3 } else { 4 };
-            chart.draw_series(s.points.iter().map(|&p| {
-                if s.dashed {
-                    EmptyElement::at(p) + Cross::new((0, 0), marker, color.stroke_width(1))
-                } else {
-                    EmptyElement::at(p) + Cross::new((0, 0), 0, color.stroke_width(1))
-                }
-            }))?;
             chart.draw_series(
                 s.points
                     .iter()
-                    .map(|&p| Circle::new(p, marker, color.filled())),
+                    .zip(&s.y_err)
+                    .filter(|(_, e)| e.is_finite() && **e > 0.0)
+                    .map(|(&(x, y), &e)| {
+                        ErrorBar::new_vertical(x, y - e, y, y + e, color.stroke_width(1), 8)
+                    }),
             )?;
+            marker_elements(&mut chart, &s.points, s.marker, color, s.dashed)?;
         }
         chart.draw_series(
             flagged

@@ -1,11 +1,13 @@
 //! Plots: a figure implements [`Figure`] once, generic over the
 //! plotters backend, and [`save`] renders it as SVG or PNG (chosen by the file extension),
 //! atomically. PNG text uses the DejaVu Sans font embedded in the binary (assets/), so no system
-//! font is needed; SVG text is left to the viewer's sans-serif font.
+//! font is needed, drawn by [`text::GlyphText`] (plotters misplaces bitmap glyphs); SVG text is
+//! left to the viewer's sans-serif font.
 
 pub mod chart;
 pub mod heatmap;
 pub mod psd;
+pub mod text;
 
 use crate::error::{SimError, SimResult};
 use plotters::coord::Shift;
@@ -99,7 +101,8 @@ pub fn save(path: &Path, fig: &impl Figure) -> SimResult<()> {
             crate::output::check_output_folder(path)?;
             let tmp = crate::output::temp_path_for(path).with_extension("png");
             let result = (|| -> SimResult<()> {
-                let root = BitMapBackend::new(&tmp, size).into_drawing_area();
+                let root = text::GlyphText::new(BitMapBackend::new(&tmp, size), FONT_TTF)
+                    .into_drawing_area();
                 fig.draw(&root).map_err(|e| draw_err(e.to_string()))?;
                 root.present().map_err(|e| SimError::Format {
                     what: format!("cannot write output file {}", path.display()),
