@@ -278,3 +278,183 @@ fn interrupted_sweep_leaves_no_report() {
         "temporary folder removed"
     );
 }
+
+/// The base64 of `bytes` (RFC 4648, padded), to find an embedded file in report.html.
+fn base64(bytes: &[u8]) -> String {
+    const A: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    let mut out = String::new();
+    for c in bytes.chunks(3) {
+        let n = (u32::from(c[0]) << 16)
+            | (u32::from(*c.get(1).unwrap_or(&0)) << 8)
+            | u32::from(*c.get(2).unwrap_or(&0));
+        for k in 0..4 {
+            out.push(if k <= c.len() {
+                A[((n >> (18 - 6 * k)) & 63) as usize] as char
+            } else {
+                '='
+            });
+        }
+    }
+    out
+}
+
+/// Issue 14 item 3: report.html beside report.md is self-contained (every `src` a `data:` URI,
+/// no `href`/`url(` to anywhere, one inline script), embeds every SVG figure of the folder
+/// byte for byte, escapes user text (tire names `<script>…` and `"a&b"` render as text),
+/// opens with the findings and then parameters, options, version and the exact command line,
+/// has a table for every table of report.md and marks every ⚠ cell; report.md has the same
+/// parameter, option, version and command-line sections.
+#[test]
+fn issue_14_report_html_is_self_contained_and_complete() {
+    let dir = scratch("cli_compare_report_html");
+    let out = dir.join("report");
+    let run = ridesim(&["preset", "tires"]);
+    let tires: Value = serde_json::from_str(&run.stdout).unwrap();
+    let mut hostile = Vec::new();
+    for (i, name) in ["<script>alert(1)</script>", "\"a&b\" | 'c'"]
+        .iter()
+        .enumerate()
+    {
+        let mut t = tires[i].clone();
+        t["name"] = (*name).into();
+        let p = dir.join(format!("t{i}.json"));
+        std::fs::write(&p, serde_json::to_string(&t).unwrap()).unwrap();
+        hostile.push(p.to_str().unwrap().to_string());
+    }
+    let set = format!("{},{}", hostile[0], hostile[1]);
+    compare(
+        &[
+            "--models",
+            "paper,realistic",
+            "--scenarios",
+            "1,4",
+            "--tires",
+            &set,
+            "--classes",
+            "B,C",
+            "--speeds-kmh",
+            "80",
+            "--seeds",
+            "1,2",
+            "--length-m",
+            "200",
+        ],
+        &out,
+    );
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(html.starts_with("<!DOCTYPE html>"));
+    // Self-contained: nothing to fetch.
+    let lower = html.to_ascii_lowercase();
+    for bad in [
+        "src=\"http",
+        "href=\"http",
+        "src=\"//",
+        "href=",
+        "<link",
+        "@import",
+        "url(",
+    ] {
+        assert!(!lower.contains(bad), "report.html contains `{bad}`");
+    }
+    let srcs: Vec<&str> = lower.split(" src=\"").skip(1).collect();
+    assert!(!srcs.is_empty());
+    assert!(
+        srcs.iter()
+            .all(|s| s.starts_with("data:image/svg+xml;base64,"))
+    );
+    assert_eq!(
+        lower.matches("<script").count(),
+        1,
+        "only the inline figure check"
+    );
+    // Escaped user text.
+    assert!(
+        !html.contains("<script>alert"),
+        "a tire name was not escaped"
+    );
+    assert!(html.contains("&lt;script&gt;alert(1)&lt;/script&gt;"));
+    assert!(html.contains("&quot;a&amp;b&quot; | &#39;c&#39;"));
+    assert!(!html.contains("\"a&b\""));
+    // Every figure of the folder, byte for byte.
+    let mut svgs = 0;
+    for e in std::fs::read_dir(&out).unwrap() {
+        let p = e.unwrap().path();
+        if p.extension().is_some_and(|x| x == "svg") {
+            let b64 = base64(&std::fs::read(&p).unwrap());
+            assert!(html.contains(&b64), "{} is not embedded", p.display());
+            assert!(
+                out.join(p.file_stem().unwrap())
+                    .with_extension("png")
+                    .is_file()
+            );
+            svgs += 1;
+        }
+    }
+    assert_eq!(svgs, 5, "dlc, tradeoff, lift-off, modes, envelope");
+    assert_eq!(srcs.len(), svgs);
+    // Findings first, then parameters, options, version and command line.
+    let at = |needle: &str| {
+        html.find(needle)
+            .unwrap_or_else(|| panic!("report.html lacks {needle}"))
+    };
+    let order = [
+        ">Robustness across the model ladder</h2>",
+        ">Findings (model <code>realistic</code>)</h2>",
+        ">Vehicle</h2>",
+        ">Tires</h2>",
+        ">Model options</h2>",
+        ">Version and command line</h2>",
+        ">Modal analysis of the tire sets</h2>",
+        ">Figures</h2>",
+    ];
+    for w in order.windows(2) {
+        assert!(at(w[0]) < at(w[1]), "{} should come before {}", w[0], w[1]);
+    }
+    for text in [&md, &html] {
+        for field in [
+            "sprung_mass_kg",
+            "rear_anti_roll_bar_n_m_per_rad",
+            "front_unsprung_mass_kg",
+            "215/45 R16",
+            "static_deflection",
+            "front footprint mm",
+        ] {
+            assert!(text.contains(field), "lacks {field}");
+        }
+        assert!(text.contains(&format!("ridesim {}", env!("CARGO_PKG_VERSION"))));
+        // The exact command line, shell-quoted (the tire files' path holds no quotes).
+        assert!(
+            text.contains(&format!("--tires {set} --classes B,C")),
+            "no command line"
+        );
+    }
+    for h in [
+        "## Vehicle",
+        "## Tires",
+        "## Model options",
+        "## Version and command line",
+    ] {
+        assert!(md.contains(h), "report.md lacks {h}");
+    }
+    // A table for every table of report.md; every ⚠ cell marked.
+    let md_lines: Vec<&str> = md.lines().collect();
+    let md_tables = md_lines
+        .windows(2)
+        .filter(|w| w[0].starts_with('|') && w[1].starts_with("|---"))
+        .count();
+    assert!(md_tables >= 8);
+    assert_eq!(html.matches("<table>").count(), md_tables);
+    let flagged_cells = html
+        .split("<td")
+        .skip(1)
+        .filter(|c| c.split("</td>").next().unwrap().contains('⚠'))
+        .collect::<Vec<_>>();
+    assert!(
+        flagged_cells
+            .iter()
+            .all(|c| c.starts_with(" class=\"flag\"")),
+        "an unmarked ⚠ cell"
+    );
+    assert!(html.contains("Validity legend"));
+}

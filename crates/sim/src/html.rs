@@ -99,9 +99,10 @@ fn cells(row: &str) -> Vec<String> {
     out.into_iter().map(|c| c.trim().to_string()).collect()
 }
 
-/// A table cell as HTML: a cell with a validity mark (⚠) gets `class="flag"`.
+/// A table cell as HTML: a cell with a validity mark (⚠) or a `flagged` verdict gets
+/// `class="flag"`.
 fn td(tag: &str, cell: &str) -> String {
-    let class = if cell.contains('⚠') {
+    let class = if cell.contains('⚠') || cell.starts_with("flagged") {
         " class=\"flag\""
     } else {
         ""

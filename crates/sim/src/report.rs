@@ -1213,3 +1213,56 @@ pub fn plots(
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Bare words stay bare; anything a shell would split or expand is single-quoted, and a
+    /// quote inside survives as `'\''`.
+    #[test]
+    fn shell_join_quotes_what_the_shell_would_touch() {
+        assert_eq!(
+            shell_join([
+                "ridesim",
+                "compare",
+                "--classes",
+                "B,C",
+                "--out",
+                "/tmp/r-1"
+            ]),
+            "ridesim compare --classes B,C --out /tmp/r-1"
+        );
+        assert_eq!(
+            shell_join(["a b", "", "it's", "$HOME", "<x>"]),
+            "'a b' '' 'it'\\''s' '$HOME' '<x>'"
+        );
+    }
+
+    /// The HTML page escapes the figure caption and file name and embeds the SVG bytes as
+    /// base64; a hostile name in the Markdown renders as text.
+    #[test]
+    fn report_html_escapes_and_embeds() {
+        let md = "# ridesim compare report\n\nintro\n\n## Robustness across the model ladder\n\n\
+                  | model | x |\n|---|---|\n| <script>alert(1)</script> | a ⚠ airborne |\n\n\
+                  ## Findings (model `realistic`)\n\n- **\"a&b\"** best\n\n## Plots\n\n- files\n";
+        let fig = ReportFigure {
+            file: "x<y>.svg".into(),
+            caption: "a & b".into(),
+            svg: b"<svg xmlns='http://www.w3.org/2000/svg'/>".to_vec(),
+        };
+        let html = report_html(md, &[fig]);
+        assert!(!html.contains("<script>alert"));
+        assert!(html.contains("<td>&lt;script&gt;alert(1)&lt;/script&gt;</td>"));
+        assert!(html.contains("<td class=\"flag\">a ⚠ airborne</td>"));
+        assert!(html.contains("<strong>&quot;a&amp;b&quot;</strong>"));
+        assert!(html.contains("alt=\"a &amp; b\""));
+        assert!(html.contains("<code>x&lt;y&gt;.svg</code>"));
+        assert!(html.contains(&format!(
+            "src=\"data:image/svg+xml;base64,{}\"",
+            crate::html::base64(b"<svg xmlns='http://www.w3.org/2000/svg'/>")
+        )));
+        assert!(html.find("Robustness").unwrap() < html.find("Findings").unwrap());
+        assert!(html.find("Findings").unwrap() < html.find("About the numbers").unwrap());
+    }
+}

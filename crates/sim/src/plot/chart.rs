@@ -190,7 +190,8 @@ fn axes<'a, DB: DrawingBackend>(
                 String::new()
             }
         }
-        None => format!("{x}"),
+        // Ten significant digits: 0.6, not the 0.6000000000000001 of the tick arithmetic.
+        None => format!("{}", format!("{x:.9e}").parse::<f64>().unwrap_or(*x)),
     };
     let mut mesh = chart.configure_mesh();
     mesh.x_desc(x_label.clone())
