@@ -51,7 +51,7 @@ pub fn base64(bytes: &[u8]) -> String {
 /// markers are unpaired).
 fn pairs(text: &str, marker: &str, tag: &str) -> String {
     let parts: Vec<&str> = text.split(marker).collect();
-    if parts.len() < 3 || parts.len() % 2 == 0 {
+    if parts.len() < 3 || parts.len().is_multiple_of(2) {
         return text.to_string();
     }
     let mut out = String::new();

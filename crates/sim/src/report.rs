@@ -249,10 +249,10 @@ pub fn report_html(md: &str, figures: &[ReportFigure]) -> String {
         they would coincide; error bars = the 95 % confidence interval of the mean over the seeds; black ring = flagged. \
         Each figure is also in the report folder as SVG and PNG.</p>\n");
     for (k, f) in figures.iter().enumerate() {
-        let _ = write!(
+        let _ = writeln!(
             body,
             "<figure id=\"figure-{k}\"><img id=\"img-{}\" src=\"data:image/svg+xml;base64,{}\" alt=\"{}\">\
-             <figcaption>Figure {}: {} (<code>{}</code>)</figcaption></figure>\n",
+             <figcaption>Figure {}: {} (<code>{}</code>)</figcaption></figure>",
             crate::html::escape(f.file.trim_end_matches(".svg")),
             crate::html::base64(&f.svg),
             crate::html::escape(&f.caption),
