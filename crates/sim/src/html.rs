@@ -99,10 +99,10 @@ fn cells(row: &str) -> Vec<String> {
     out.into_iter().map(|c| c.trim().to_string()).collect()
 }
 
-/// A table cell as HTML: a cell with a validity mark (⚠) or a `flagged` verdict gets
-/// `class="flag"`.
+/// A table cell as HTML: a cell with a validity mark (⚠) or a `flagged` verdict (not a
+/// header named "flagged …") gets `class="flag"`.
 fn td(tag: &str, cell: &str) -> String {
-    let class = if cell.contains('⚠') || cell.starts_with("flagged") {
+    let class = if cell.contains('⚠') || (tag == "td" && cell.starts_with("flagged")) {
         " class=\"flag\""
     } else {
         ""
@@ -285,7 +285,7 @@ mod tests {
     #[test]
     fn tables_lists_headings_and_flags() {
         let html = markdown(
-            "# T\n\nsome *text*\nmore\n\n| a | b |\n|---|---|\n| 1 \\| 2 | x ⚠ airborne |\n\n- one\n- two\n\n```\n<x> & y\n```\n",
+            "# T\n\nsome *text*\nmore\n\n| a | flagged cells |\n|---|---|\n| 1 \\| 2 | x ⚠ airborne |\n| flagged (τ 1) | 3 |\n\n- one\n- two\n\n```\n<x> & y\n```\n",
         );
         assert!(html.contains("<h1 id=\"t\">T</h1>"), "{html}");
         assert!(html.contains("<p>some <em>text</em> more</p>"), "{html}");
@@ -298,6 +298,11 @@ mod tests {
             html.contains("<pre><code>&lt;x&gt; &amp; y</code></pre>"),
             "{html}"
         );
-        assert_eq!(html.matches("<tr>").count(), 2);
+        assert!(html.contains("<th>flagged cells</th>"), "{html}");
+        assert!(
+            html.contains("<td class=\"flag\">flagged (τ 1)</td>"),
+            "{html}"
+        );
+        assert_eq!(html.matches("<tr>").count(), 3);
     }
 }
