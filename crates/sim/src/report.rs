@@ -995,6 +995,19 @@ pub fn report_md_with(
     s
 }
 
+/// The 95 % CI half-width of the mean lift-off fraction of the wheel with the largest mean
+/// (the wheel [`AggRow::max_lift_off`] reports); NaN if there is none.
+fn lift_off_ci(a: &AggRow) -> f64 {
+    let key = |w: Wheel| format!("lift_off_fraction_{}", w.key());
+    Wheel::ALL
+        .iter()
+        .filter_map(|&w| Some((a.mean.get(&key(w)).copied()?, w)))
+        .filter(|(m, _)| m.is_finite())
+        .max_by(|x, y| x.0.total_cmp(&y.0))
+        .and_then(|(_, w)| a.ci95.get(&key(w)).copied())
+        .unwrap_or(f64::NAN)
+}
+
 fn mid(speeds: &[f64]) -> f64 {
     speeds[speeds.len() / 2]
 }
@@ -1167,18 +1180,24 @@ pub fn plots(
     let lift_series = cases
         .iter()
         .enumerate()
-        .map(|(i, StudyCase { label, .. })| Series {
-            label: label.clone(),
-            points: sweep
+        .map(|(i, StudyCase { label, .. })| {
+            let rows: Vec<&AggRow> = sweep
                 .aggregates
                 .iter()
                 .filter(|a| a.model == headline && a.tire_set == *label && a.road == rough.label)
-                .map(|a| (a.speed_kmh, a.max_lift_off()))
-                .collect(),
-            dashed: false,
-            color: i,
-            marker: Marker::nth(i),
-            y_err: Vec::new(),
+                .collect();
+            Series {
+                label: label.clone(),
+                points: rows
+                    .iter()
+                    .map(|a| (a.speed_kmh, a.max_lift_off()))
+                    .collect(),
+                dashed: false,
+                color: i,
+                marker: Marker::nth(i),
+                // The 95 % CI of the mean lift-off of the wheel that lifts most.
+                y_err: rows.iter().map(|a| lift_off_ci(a)).collect(),
+            }
         })
         .collect();
     let flagged_lift: Vec<(f64, f64)> = sweep
@@ -1189,7 +1208,7 @@ pub fn plots(
         .collect();
     let lift = LineChart {
         title: format!("Wheel lift-off on {} (model {headline})", rough.label),
-        caption: "fraction of time the most-lifting wheel has zero load, mean over seeds; black ring = flagged (outside the model's validity)".into(),
+        caption: "fraction of time the most-lifting wheel has zero load, mean over seeds, bars = 95 % CI of the mean; black ring = flagged (outside the model's validity)".into(),
         x_label: "speed [km/h]".into(),
         y_label: "lift-off fraction".into(),
         series: lift_series,
