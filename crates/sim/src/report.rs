@@ -627,10 +627,8 @@ fn unit_of(field: &str) -> &'static str {
 
 /// The vehicle, tire and model-option sections of the report: every field of each distinct
 /// chassis (from its serde form, so no field is left out), every tire of every set, the
-/// options of every rung and what they make of each set's tires (tire damping, footprint).
-///
-/// # Errors
-/// None of its own; a set whose model cannot be built shows `–` in the rung table.
+/// options of every rung and what they make of each set's tires (tire damping, footprint); a
+/// set whose model cannot be built shows `–` there.
 pub fn parameters_md(study: &Study) -> String {
     let mut s = String::new();
     // Distinct chassis (the vehicle without its tires), with the sets that use each.
