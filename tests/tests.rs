@@ -19,7 +19,10 @@ mod cli_road;
 mod cli_mcap;
 // Drives over any road: road files at every speed, CSV/OpenCRG profiles, time series.
 mod cli_any_road;
+// Road events: shipped event roads, generate/analyze/drive, event metrics (issue 11).
 mod cli_events;
+// Nonlinear suspension end to end: bump stops over a pothole and on class D (issue 11).
+mod cli_suspension;
 // `ridesim envelope`: safe speeds per tire set and road class, their threshold property.
 mod cli_envelope;
 // The model ladder: footprint, realistic damping, CRN across rungs, robustness report.

@@ -392,10 +392,81 @@ pub fn table(drive: &Drive, outcome: &DriveOutcome, spectral: Option<&DriveSumma
                 .map_or(String::new(), |b| format!("   (spectral {b:.4})"))
         );
     }
+    let nonlinear = drive.model.has_nonlinear_elements();
     if sp {
         s.push_str("(spectral: frequency-domain expectation of the linear model; lift-off = Gaussian Φ(−1/DLC), VDV = 3^¼·a_w·T^¼)\n");
+        if nonlinear {
+            s.push_str(&linear_reference_note(sim, spectral));
+        }
+    }
+    if nonlinear {
+        s.push_str(&suspension_table(sim));
     }
     // Road events (none on a random road: the table above is all).
-    s.push_str(&ridesim_sim::road_events::events_table(&outcome.events, sp));
+    s.push_str(&ridesim_sim::road_events::events_table(
+        &outcome.events,
+        sp,
+        nonlinear,
+    ));
+    s
+}
+
+/// With nonlinear suspension elements the spectral solution is the linear reference (each
+/// axle's linear damper rate, no stops): how far the simulation departs from it.
+fn linear_reference_note(sim: &DriveSummary, spectral: Option<&DriveSummary>) -> String {
+    let Some(spec) = spectral else {
+        return String::new();
+    };
+    let dev = |w: Wheel| sim.wheel(w).dlc / spec.wheel(w).dlc - 1.0;
+    let (lo, hi) = Wheel::ALL
+        .iter()
+        .map(|&w| dev(w))
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), d| {
+            (a.min(d), b.max(d))
+        });
+    let wk = sim.body.heave_acc_wk_rms_m_s2 / spec.body.heave_acc_wk_rms_m_s2 - 1.0;
+    format!(
+        "(spectral with nonlinear suspension elements: the linear reference — each axle's linear damper rate, no stops; the simulated DLC departs from it by {:+.1} … {:+.1} %, the Wk RMS by {:+.1} %)\n",
+        100.0 * lo,
+        100.0 * hi,
+        100.0 * wk
+    )
+}
+
+/// The suspension elements' statistics (only for a vehicle with nonlinear elements).
+fn suspension_table(sim: &DriveSummary) -> String {
+    let mut s = String::from(
+        "suspension elements\nwheel   bump s  bump %  bump max N   reb s  reb max N  compr mm  ext mm  damper max N (c/r)\n",
+    );
+    for w in Wheel::ALL {
+        let Some(e) = &sim.wheel(w).suspension_elements else {
+            continue;
+        };
+        let _ = writeln!(
+            s,
+            "{:<5} {:>8.3} {:>7.2} {:>11.0} {:>7.3} {:>10.0} {:>9.2} {:>7.2}  {:.0} / {:.0}",
+            w.key(),
+            e.bump_stop_contact_s,
+            100.0 * e.bump_stop_contact_fraction,
+            e.bump_stop_peak_force_n,
+            e.rebound_stop_contact_s,
+            e.rebound_stop_peak_force_n,
+            1e3 * e.peak_compression_m,
+            1e3 * e.peak_extension_m,
+            e.damper_peak_compression_force_n,
+            e.damper_peak_rebound_force_n
+        );
+    }
+    if let Some(it) = &sim.newmark_iterations {
+        let _ = writeln!(
+            s,
+            "  Newmark iteration: {:.3} iterations per step (max {}), {} unconverged of {} steps (tolerance {:e} m)",
+            it.mean_iterations_per_step(),
+            it.max_iterations_per_step,
+            it.unconverged_steps,
+            it.steps,
+            it.tolerance_m
+        );
+    }
     s
 }

@@ -64,6 +64,7 @@ fn record(options: &RecorderOptions) -> (u64, usize) {
                 tire_load_n: 3000.0 + 250.0 * p.cos(),
                 dynamic_load_n: 250.0 * p.cos(),
                 in_contact: true,
+                suspension: None,
             }
         });
         if k % 17 == 0 {

@@ -56,6 +56,21 @@ pub struct WheelFrame {
     pub dynamic_load_n: f64,
     /// Whether the tire touches the road.
     pub in_contact: bool,
+    /// The suspension elements' forces, recorded for a vehicle with nonlinear elements (damper
+    /// curves, bump or rebound stops); `None` for a linear vehicle (the fields are left out).
+    pub suspension: Option<SuspensionForces>,
+}
+
+/// The forces of a corner's suspension elements at one step, N (compression positive: a force
+/// pushing the wheel down and the body up).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SuspensionForces {
+    /// Damper force, N (positive opposing compression).
+    pub damper_force_n: f64,
+    /// Bump-stop force, N (≥ 0; 0 until the compression exceeds the clearance).
+    pub bump_stop_force_n: f64,
+    /// Rebound-stop force, N (≥ 0, a magnitude; 0 until the extension exceeds the clearance).
+    pub rebound_stop_force_n: f64,
 }
 
 /// Where the car is at one step, for the 3D topics (`/tf`).

@@ -75,8 +75,8 @@ pub use check::{
 };
 pub use error::{RecordError, RecordResult};
 pub use frames::{
-    BODY_FRAME, BodyFrame, PoseFrame, RoadSurface, VehicleGeometry, WORLD_FRAME, WheelFrame,
-    wheel_frame,
+    BODY_FRAME, BodyFrame, PoseFrame, RoadSurface, SuspensionForces, VehicleGeometry, WORLD_FRAME,
+    WheelFrame, wheel_frame,
 };
 pub use recorder::{
     BASE_TIME_NS, Compression, FileRecorder, FileWriter, LIBRARY, LimitedWriter, RecordStats,

@@ -384,6 +384,11 @@ fn encode_wheel(
     j.num("tire_load_n", w.tire_load_n)?;
     j.num("dynamic_load_n", w.dynamic_load_n)?;
     j.bool("in_contact", w.in_contact);
+    if let Some(f) = &w.suspension {
+        j.num("damper_force_n", f.damper_force_n)?;
+        j.num("bump_stop_force_n", f.bump_stop_force_n)?;
+        j.num("rebound_stop_force_n", f.rebound_stop_force_n)?;
+    }
     j.end_object();
     j.finish();
     Ok(())

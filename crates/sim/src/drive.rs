@@ -680,6 +680,34 @@ impl Drive {
                     "spectral".into(),
                     serde_json::to_value(sp).unwrap_or(Value::Null),
                 );
+                if self.model.has_nonlinear_elements() {
+                    // The spectral solution is exact for the linear model only: here it is the
+                    // linear reference, and the departure says how far the elements move it.
+                    let rel = |a: f64, b: f64| if b > 0.0 { a / b - 1.0 } else { f64::NAN };
+                    let sim = &outcome.summary;
+                    let dlc: serde_json::Map<String, Value> = Wheel::ALL
+                        .iter()
+                        .map(|&w| {
+                            let d = rel(sim.wheel(w).dlc, sp.wheel(w).dlc);
+                            (w.key().to_string(), json!(d.is_finite().then_some(d)))
+                        })
+                        .collect();
+                    let wk = rel(
+                        sim.body.heave_acc_wk_rms_m_s2,
+                        sp.body.heave_acc_wk_rms_m_s2,
+                    );
+                    obj.insert(
+                        "spectral_reference".into(),
+                        json!("linear: each axle's linear damper rate, no bump or rebound stops (the nonlinear elements are in the simulation only)"),
+                    );
+                    obj.insert(
+                        "nonlinear_departure".into(),
+                        json!({
+                            "dlc_relative": dlc,
+                            "heave_acc_wk_rms_relative": wk.is_finite().then_some(wk),
+                        }),
+                    );
+                }
                 let n = self.road.events().len();
                 if n > 0 {
                     obj.insert(

@@ -11,7 +11,7 @@ use crate::error::{SimError, SimResult};
 use ridesim_model::{Corners, Wheel};
 use ridesim_record::{
     BASE_TIME_NS, BodyFrame, FileRecorder, PoseFrame, RecorderOptions, RoadSurface,
-    VehicleGeometry, WheelFrame,
+    SuspensionForces, VehicleGeometry, WheelFrame,
 };
 use ridesim_road::TwoTrackProfile;
 use ridesim_solver::{Flow, Observer, ObserverError, StepSample, WkFilter};
@@ -107,6 +107,8 @@ pub struct McapRecording {
     cancel: Option<CancelToken>,
     extent: Extent,
     failure: Option<ridesim_record::RecordError>,
+    /// Whether the vehicle has nonlinear suspension elements (then `/wheel/*` carry their forces).
+    suspension: bool,
     _guard: TemporaryGuard,
 }
 
@@ -275,6 +277,7 @@ impl McapRecording {
             pending,
             cancel: cancel.cloned(),
             failure: None,
+            suspension: drive.model.has_nonlinear_elements(),
             extent: Extent {
                 dt_s,
                 speed_m_per_s: drive.speed_m_per_s,
@@ -335,6 +338,11 @@ impl McapRecording {
                 tire_load_n: w.tire_load_n,
                 dynamic_load_n: w.dynamic_load_n,
                 in_contact: w.in_contact,
+                suspension: self.suspension.then_some(SuspensionForces {
+                    damper_force_n: w.damper_force_n,
+                    bump_stop_force_n: w.bump_stop_force_n,
+                    rebound_stop_force_n: w.rebound_stop_force_n,
+                }),
             });
             self.file.recorder().write_signals(t, &body, &wheels)?;
         }

@@ -151,8 +151,10 @@ pub fn describe_event(e: &RoadEvent) -> String {
 }
 
 /// The lines of the `ridesim drive` table for the events (empty without events). With
-/// `spectral` it says that the spectral expectation covers the random part only.
-pub fn events_table(reports: &[EventReport], spectral: bool) -> String {
+/// `spectral` it says that the spectral expectation covers the random part only; with `stops`
+/// (a vehicle with nonlinear suspension elements) each wheel also shows its bump- and
+/// rebound-stop contact time and peak force.
+pub fn events_table(reports: &[EventReport], spectral: bool, stops: bool) -> String {
     let mut s = String::new();
     if reports.is_empty() {
         return s;
@@ -170,10 +172,15 @@ pub fn events_table(reports: &[EventReport], spectral: bool) -> String {
             m.window.start_m,
             m.window.end_m
         );
-        s.push_str("wheel      min N  lift-offs  longest air s  regain s  compr mm  ext mm\n");
+        s.push_str("wheel      min N  lift-offs  longest air s  regain s  compr mm  ext mm");
+        s.push_str(if stops {
+            "  bump s  bump max N   reb s  reb max N\n"
+        } else {
+            "\n"
+        });
         for w in Wheel::ALL {
             let x = m.wheel(w);
-            let _ = writeln!(
+            let _ = write!(
                 s,
                 "{:<5} {:>10.1} {:>10} {:>14.4} {:>9} {:>9.2} {:>7.2}",
                 w.key(),
@@ -185,6 +192,17 @@ pub fn events_table(reports: &[EventReport], spectral: bool) -> String {
                 x.peak_compression_m * 1e3,
                 x.peak_extension_m * 1e3
             );
+            if stops {
+                let _ = write!(
+                    s,
+                    " {:>7.3} {:>10.0} {:>7.3} {:>10.0}",
+                    x.bump_stop_contact_s,
+                    x.bump_stop_peak_force_n,
+                    x.rebound_stop_contact_s,
+                    x.rebound_stop_peak_force_n
+                );
+            }
+            s.push('\n');
         }
         let b = &m.body;
         let _ = writeln!(

@@ -69,8 +69,14 @@ pub struct EventWheelMetrics {
     pub peak_extension_m: f64,
     /// Suspension travel (body corner − wheel) at the wheel's last sample in the window, m.
     pub final_suspension_travel_m: f64,
-    // Bump-stop / rebound-stop contact statistics (branch susp) belong here, next to the
-    // peak travels, once `WheelState` carries the stop forces.
+    /// Time the bump stop was in contact (force > 0) in the window, s (0 without a bump stop).
+    pub bump_stop_contact_s: f64,
+    /// Peak bump-stop force in the window, N.
+    pub bump_stop_peak_force_n: f64,
+    /// Time the rebound stop was in contact in the window, s.
+    pub rebound_stop_contact_s: f64,
+    /// Peak rebound-stop force in the window, N.
+    pub rebound_stop_peak_force_n: f64,
 }
 
 /// What an event did to the body (heave at the CG).
@@ -131,6 +137,10 @@ struct WheelAcc {
     compression: f64,
     extension: f64,
     final_travel: f64,
+    bump_samples: u64,
+    bump_peak: f64,
+    rebound_samples: u64,
+    rebound_peak: f64,
 }
 
 impl Default for WheelAcc {
@@ -148,6 +158,10 @@ impl Default for WheelAcc {
             compression: 0.0,
             extension: 0.0,
             final_travel: 0.0,
+            bump_samples: 0,
+            bump_peak: 0.0,
+            rebound_samples: 0,
+            rebound_peak: 0.0,
         }
     }
 }
@@ -249,6 +263,10 @@ impl EventMetrics {
                         peak_compression_m: a.compression,
                         peak_extension_m: a.extension,
                         final_suspension_travel_m: a.final_travel,
+                        bump_stop_contact_s: a.bump_samples as f64 * dt,
+                        bump_stop_peak_force_n: a.bump_peak,
+                        rebound_stop_contact_s: a.rebound_samples as f64 * dt,
+                        rebound_stop_peak_force_n: a.rebound_peak,
                     },
                 )
             })
@@ -308,6 +326,14 @@ impl Observer for EventMetrics {
             a.compression = a.compression.max(-travel);
             a.extension = a.extension.max(travel);
             a.final_travel = travel;
+            if ws.bump_stop_force_n > 0.0 {
+                a.bump_samples += 1;
+                a.bump_peak = a.bump_peak.max(ws.bump_stop_force_n);
+            }
+            if ws.rebound_stop_force_n > 0.0 {
+                a.rebound_samples += 1;
+                a.rebound_peak = a.rebound_peak.max(ws.rebound_stop_force_n);
+            }
         }
         if any {
             let b = &mut self.body;
