@@ -181,3 +181,49 @@ fn a_class_d_drive_with_bump_stops_reports_their_contact_time() {
     assert!(s["wheels"]["fl"].get("suspension_elements").is_none());
     assert!(!run.stdout.contains("suspension elements"));
 }
+
+#[test]
+fn compare_over_an_event_road_reports_the_event_per_tire_set() {
+    let dir = scratch("suspension_compare_events");
+    let out = dir.join("rep");
+    let road = root().join("roads/pothole.json");
+    let run = ridesim(&[
+        "compare",
+        "--road",
+        road.to_str().unwrap(),
+        "--vehicle",
+        "sedan-nonlinear",
+        "--models",
+        "realistic",
+        "--scenarios",
+        "1,4",
+        "--speeds-kmh",
+        "50",
+        "--out",
+        out.to_str().unwrap(),
+        "-q",
+    ]);
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    let section = md
+        .split("## Road events")
+        .nth(1)
+        .expect("a road-event section");
+    assert!(section.contains("pothole 50 mm deep"), "{section}");
+    for set in ["| S1 |", "| S4 |"] {
+        assert!(section.contains(set), "{set}: {section}");
+    }
+    assert!(md.contains("**linear reference**"));
+    // The runs carry their event metrics: S4's stiffer (run-flat 0.25 MPa) front tire passes
+    // more of the pothole's edge into the suspension than S1's.
+    let s: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let runs = s["runs"].as_array().expect("runs");
+    let compression = |set: &str| {
+        let r = runs.iter().find(|r| r["tire_set"] == set).unwrap();
+        r["events"][0]["wheels"]["fl"]["peak_compression_m"]
+            .as_f64()
+            .unwrap()
+    };
+    assert!(compression("S4") > compression("S1"));
+}

@@ -397,6 +397,96 @@ pub fn summary_csv(sweep: &StudyResult) -> SimResult<Vec<u8>> {
     })
 }
 
+/// The road-event section (empty when no road has events): per event, model and speed, each
+/// tire set's worst wheel — the lowest tire load, the longest flight, the largest compression
+/// and bump-stop contact — and the body's peak Wk acceleration and VDV, means over the seeds.
+pub fn events_md(study: &Study, sweep: &StudyResult) -> String {
+    use ridesim_model::Wheel;
+    let mut s = String::new();
+    if sweep.runs.iter().all(|r| r.events.is_empty()) {
+        return s;
+    }
+    let _ = writeln!(
+        s,
+        "## Road events
+
+Each road event is measured over its window (from the event to 2 s of driving after it, docs/events.md). \
+         Per tire set the worst wheel: the lowest tire load (0 = airborne), the longest flight, the largest compression from static, \
+         the longest bump-stop contact (only with bump stops in the vehicle), then the body's peak Wk-weighted heave acceleration \
+         and its VDV over the window; means over the seeds. A time-domain result: the spectral solution has no counterpart.\n"
+    );
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
+    for road in &study.roads {
+        for m in &study.models {
+            for &v in &study.speeds_kmh {
+                let runs: Vec<&crate::study::RunRow> = sweep
+                    .runs
+                    .iter()
+                    .filter(|r| r.road == road.label && r.model == m.name && r.speed_kmh == v)
+                    .collect();
+                let n_events = runs.first().map_or(0, |r| r.events.len());
+                for e in 0..n_events {
+                    let label = crate::road_events::describe_event(&runs[0].events[e].event);
+                    let _ = writeln!(
+                        s,
+                        "**{} — event {e}: {label}, {v} km/h, model `{}`**\n\n\
+         | set | min tire load N | longest flight s | max compression mm | bump-stop contact s | peak Wk m/s² | VDV m/s^1.75 |\n\
+         |---|---|---|---|---|---|---|",
+                        md_cell(&road.label),
+                        m.name
+                    );
+                    for c in &study.cases {
+                        let of_set: Vec<&crate::road_events::EventReport> = runs
+                            .iter()
+                            .filter(|r| r.tire_set == c.label)
+                            .filter_map(|r| r.events.get(e))
+                            .collect();
+                        if of_set.is_empty() {
+                            continue;
+                        }
+                        let worst = |f: &dyn Fn(&ridesim_solver::EventWheelMetrics) -> f64,
+                                     min: bool| {
+                            let per_run: Vec<f64> = of_set
+                                .iter()
+                                .map(|r| {
+                                    let vals = Wheel::ALL.iter().map(|&w| f(r.metrics.wheel(w)));
+                                    if min {
+                                        vals.fold(f64::INFINITY, f64::min)
+                                    } else {
+                                        vals.fold(0.0, f64::max)
+                                    }
+                                })
+                                .collect();
+                            mean(&per_run)
+                        };
+                        let body = |f: &dyn Fn(&ridesim_solver::EventBodyMetrics) -> f64| {
+                            mean(
+                                &of_set
+                                    .iter()
+                                    .map(|r| f(&r.metrics.body))
+                                    .collect::<Vec<_>>(),
+                            )
+                        };
+                        let _ = writeln!(
+                            s,
+                            "| {} | {:.0} | {:.3} | {:.1} | {:.3} | {:.2} | {:.3} |",
+                            md_cell(&c.label),
+                            worst(&|w| w.min_tire_load_n, true),
+                            worst(&|w| w.longest_airborne_s, false),
+                            1e3 * worst(&|w| w.peak_compression_m, false),
+                            worst(&|w| w.bump_stop_contact_s, false),
+                            body(&|b| b.peak_heave_acc_wk_m_s2),
+                            body(&|b| b.vdv_m_s1_75)
+                        );
+                    }
+                    s.push('\n');
+                }
+            }
+        }
+    }
+    s
+}
+
 /// `m ± c` with `prec` decimals (just `m` when `c` is not finite).
 pub fn pm(m: f64, c: f64, prec: usize) -> String {
     if c.is_finite() {
@@ -886,6 +976,7 @@ pub fn report_md_with(
     if let Some(e) = envelope {
         s.push_str(&envelope_md(e, headline));
     }
+    s.push_str(&events_md(study, sweep));
     // Simulated vs spectral agreement, per model.
     let _ = writeln!(
         s,
@@ -913,6 +1004,21 @@ pub fn report_md_with(
             .collect::<Vec<_>>()
             .join(", ")
     );
+    if cases
+        .iter()
+        .any(|c| c.case.vehicle.has_nonlinear_elements())
+    {
+        let _ = writeln!(
+            s,
+            "The vehicle has nonlinear suspension elements (damper curves, bump or rebound stops, docs/suspension.md):              the spectral values are its **linear reference** (each axle's linear damper rate, no stops), exact for the              linear model only; the difference above is how far the nonlinear result departs from it, beside the scatter.\n"
+        );
+    }
+    if roads.iter().any(|r| r.source.has_events()) {
+        let _ = writeln!(
+            s,
+            "A road with events: its spectral values cover the random part of the road only (the events are deterministic);              see the road-event section.\n"
+        );
+    }
     for road in roads {
         for &v in speeds {
             let mut rows = cell_rows(sweep, headline, &road.label, v);

@@ -266,6 +266,11 @@ impl RoadSource {
     pub fn has_seed(&self) -> bool {
         matches!(self, RoadSource::Generator { .. })
     }
+
+    /// Whether the road carries road events (a generator spec with `events`).
+    pub fn has_events(&self) -> bool {
+        matches!(self, RoadSource::Generator { spec, .. } if !spec.events.is_empty())
+    }
 }
 
 #[cfg(test)]

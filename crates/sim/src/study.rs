@@ -454,6 +454,7 @@ impl Study {
                 simulated: outcome.summary,
                 spectral,
                 flags,
+                events: outcome.events,
             })
         };
         let run_group = |g: &Vec<usize>| -> SimResult<Vec<(usize, RunRow)>> {
@@ -569,6 +570,9 @@ pub struct RunRow {
     pub spectral: Option<DriveSummary>,
     /// Validity flags ([`run_flags`]): empty when the run is inside what the model represents.
     pub flags: Vec<String>,
+    /// The metrics of each road event of the road (empty on a road without events).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub events: Vec<crate::road_events::EventReport>,
 }
 
 /// Aggregated row: mean and CI over seeds for one (model, tire set, road, speed).
