@@ -21,6 +21,8 @@ mod cli_mcap;
 mod cli_any_road;
 // Road events: shipped event roads, generate/analyze/drive, event metrics (issue 11).
 mod cli_events;
+// `drive --psd` and `modes --frf`: spectra and transfer functions (issue 14).
+mod cli_spectra;
 // Nonlinear suspension end to end: bump stops over a pothole and on class D (issue 11).
 mod cli_suspension;
 // `ridesim envelope`: safe speeds per tire set and road class, their threshold property.

@@ -30,6 +30,7 @@ __all__ = [
     "drive",
     "compare",
     "read_mcap",
+    "frf",
     "model_names",
     "__version__",
 ]
@@ -128,6 +129,8 @@ def drive(
     record_rate_hz: Optional[float] = None,
     mcap: Optional[PathLike] = None,
     overwrite: bool = False,
+    psd: bool = False,
+    psd_segment_s: float = 4.096,
 ) -> Dict[str, Any]:
     """One drive (``ridesim drive``), with the same defaults.
 
@@ -159,9 +162,12 @@ def drive(
         record_rate_hz=record_rate_hz,
         mcap=_path(mcap),
         overwrite=overwrite,
+        psd=psd,
+        psd_segment_s=float(psd_segment_s),
     )
-    if "series" in out:
-        out["series"] = {k: _array(v) for k, v in out["series"].items()}
+    for key in ("series", "psd"):
+        if key in out:
+            out[key] = {k: _array(v) for k, v in out[key].items()}
     return out
 
 
@@ -210,6 +216,37 @@ def read_mcap(
         _path(path), topics=None if topics is None else list(topics)
     )
     return {t: {k: _array(v) for k, v in cols.items()} for t, cols in out.items()}
+
+
+def frf(
+    *,
+    scenarios: Optional[Sequence[int]] = None,
+    vehicle: Optional[PathLike] = None,
+    tires: Optional[str] = None,
+    model: str = "paper",
+    f_min_hz: float = 0.1,
+    f_max_hz: float = 50.0,
+    points: int = 400,
+) -> List[Dict[str, Any]]:
+    """Transfer functions road → tire load and road → body acceleration (``ridesim modes --frf``).
+
+    One dict per case (``scenario``, ``name``, ``columns``): ``columns`` maps ``f_hz`` and, per
+    output and road input j, ``<output>_per_road_<j>`` (magnitude: N per m for
+    ``tire_load_<i>_n``, (m/s²) per m for ``heave_acc_m_s2``, ...) and ``..._phase_deg`` to
+    NumPy arrays, on ``points`` log-spaced frequencies.
+    """
+    out = _native.frf(
+        scenarios=None if scenarios is None else list(scenarios),
+        vehicle=_path(vehicle),
+        tires=tires,
+        model=model,
+        f_min_hz=float(f_min_hz),
+        f_max_hz=float(f_max_hz),
+        points=int(points),
+    )
+    for case in out:
+        case["columns"] = {k: _array(v) for k, v in case["columns"].items()}
+    return out
 
 
 def model_names() -> List[str]:

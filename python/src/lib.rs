@@ -12,6 +12,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict, PyList};
 use ridesim_model::ModelOptions;
 use ridesim_road::{AnalysisOptions, CoherenceModel, Iso8608Class, analyze, generate};
+use ridesim_sim::spectra::PsdCollector;
 use ridesim_sim::study::{Study, StudyCase, StudyOptions, StudyRoad, metrics};
 use ridesim_sim::{
     Drive, DriveLength, DriveSettings, McapRecording, Observers, RecordingOptions, RoadOverrides,
@@ -233,7 +234,8 @@ fn road<'py>(
 #[pyo3(signature = (*, road_class=None, speed_kmh=72.0, scenario=None, vehicle=None, tires=None,
     road=None, length_m=None, duration_s=None, seed=None, model="paper", integrator="newmark",
     dt_s=0.001, contact="unilateral", settle_s=ridesim_solver::DEFAULT_SETTLING_S,
-    spectral=true, series=true, record_rate_hz=None, mcap=None, overwrite=false))]
+    spectral=true, series=true, record_rate_hz=None, mcap=None, overwrite=false, psd=false,
+    psd_segment_s=ridesim_sim::spectra::DEFAULT_PSD_SEGMENT_S))]
 #[allow(clippy::too_many_arguments)]
 fn drive<'py>(
     py: Python<'py>,
@@ -256,6 +258,8 @@ fn drive<'py>(
     record_rate_hz: Option<f64>,
     mcap: Option<PathBuf>,
     overwrite: bool,
+    psd: bool,
+    psd_segment_s: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
     let case = select_cases(
         &scenario.into_iter().collect::<Vec<_>>(),
@@ -296,7 +300,8 @@ fn drive<'py>(
     } else {
         None
     };
-    let (json, columns) = py
+    let mut psd_collector = psd.then(|| PsdCollector::new(&drive));
+    let (json, columns, psd_columns) = py
         .detach(|| -> Result<_, ridesim_sim::SimError> {
             let profile = drive.profile()?;
             let mut recorder = mcap
@@ -320,6 +325,9 @@ fn drive<'py>(
                 if let Some(r) = recorder.as_mut() {
                     all.0.push(r);
                 }
+                if let Some(p) = psd_collector.as_mut() {
+                    all.0.push(p);
+                }
                 drive.run(&profile, &mut all, None)
             };
             let outcome = match outcome {
@@ -336,7 +344,15 @@ fn drive<'py>(
             if let Some(r) = recorder {
                 r.finish(&json)?;
             }
-            Ok((json, collector.map(SeriesCollector::into_columns)))
+            let psd_columns = psd_collector
+                .as_ref()
+                .map(|c| ridesim_sim::spectra::drive_psd(&drive, c, psd_segment_s))
+                .transpose()?;
+            Ok((
+                json,
+                collector.map(SeriesCollector::into_columns),
+                psd_columns,
+            ))
         })
         .map_err(err)?;
     let out = to_py(py, &json)?.cast_into::<PyDict>()?;
@@ -346,6 +362,59 @@ fn drive<'py>(
             s.set_item(name, f64_bytes(py, values))?;
         }
         out.set_item("series", s)?;
+    }
+    if let Some(columns) = psd_columns {
+        let s = PyDict::new(py);
+        for (name, values) in &columns {
+            s.set_item(name, f64_bytes(py, values))?;
+        }
+        out.set_item("psd", s)?;
+    }
+    Ok(out)
+}
+
+/// The transfer functions road → tire load and road → body acceleration of each case
+/// (`ridesim modes --frf`): per case its `scenario` and the columns of
+/// `ridesim_sim::spectra::frf_columns` (magnitude and phase per output and road input).
+#[pyfunction]
+#[pyo3(signature = (*, scenarios=None, vehicle=None, tires=None, model="paper", f_min_hz=0.1,
+    f_max_hz=50.0, points=400))]
+#[allow(clippy::too_many_arguments)]
+fn frf<'py>(
+    py: Python<'py>,
+    scenarios: Option<Vec<i64>>,
+    vehicle: Option<PathBuf>,
+    tires: Option<String>,
+    model: &str,
+    f_min_hz: f64,
+    f_max_hz: f64,
+    points: usize,
+) -> PyResult<Bound<'py, PyList>> {
+    let cases = select_cases(
+        &scenarios.unwrap_or_default(),
+        vehicle.as_deref(),
+        tires.as_deref(),
+        true,
+    )
+    .map_err(err)?;
+    let rung = select_models(&[model.to_string()])
+        .map_err(err)?
+        .into_iter()
+        .next()
+        .ok_or_else(|| err("no model selected"))?;
+    let f_hz = ridesim_sim::spectra::log_grid(f_min_hz, f_max_hz, points).map_err(err)?;
+    let out = PyList::empty(py);
+    for c in &cases {
+        let m = ridesim_model::Model::new(&c.vehicle, rung.model_options()).map_err(err)?;
+        let d = PyDict::new(py);
+        d.set_item("scenario", c.scenario)?;
+        d.set_item("name", &c.name)?;
+        let cols = PyDict::new(py);
+        for (name, values) in ridesim_sim::spectra::frf_columns(&m, &f_hz) {
+            cols.set_item(name, f64_bytes(py, &values))?;
+        }
+        d.set_item("columns", cols)?;
+        out.append(d)?;
     }
     Ok(out)
 }
@@ -609,6 +678,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(drive, m)?)?;
     m.add_function(wrap_pyfunction!(compare, m)?)?;
     m.add_function(wrap_pyfunction!(read_mcap, m)?)?;
+    m.add_function(wrap_pyfunction!(frf, m)?)?;
     m.add_function(wrap_pyfunction!(model_names, m)?)?;
     Ok(())
 }

@@ -180,3 +180,41 @@ def test_outputs_are_never_replaced_unasked(tmp_path):
         ridesim.drive(length_m=100, mcap=tmp_path / "no" / "such" / "dir.mcap")
     with pytest.raises(ridesim.RidesimError):
         ridesim.read_mcap(tmp_path / "missing.mcap")
+
+
+def test_psd_of_a_drive_integrates_to_its_variance_beside_the_spectral_psd(tmp_path):
+    d = ridesim.drive(road_class="C", speed_kmh=80, length_m=3000, model="realistic",
+                      contact="linear", series=False, psd=True)
+    p = d["psd"]
+    f = p["f_hz"]
+    df = f[1] - f[0]
+    for w in WHEELS:
+        var = np.sum(p[f"tire_load_{w}_n2_per_hz"]) * df
+        assert math.sqrt(var) == pytest.approx(d["wheels"][w]["dynamic_load_rms_n"], rel=0.02)
+        spec = np.sum(p[f"spectral_tire_load_{w}_n2_per_hz"]) * df
+        assert math.sqrt(spec) == pytest.approx(d["spectral"]["wheels"][w]["dynamic_load_rms_n"],
+                                                rel=0.02)
+    # The command line writes the same table.
+    path = tmp_path / "p.csv"
+    cli("drive", "--class", "C", "--speed-kmh", "80", "--length-m", "3000", "--model",
+        "realistic", "--contact", "linear", "--psd", str(path))
+    table = pd.read_csv(path, float_precision="round_trip")
+    assert np.array_equal(table["f_hz"].to_numpy(), f)
+    assert np.allclose(table["tire_load_fl_n2_per_hz"].to_numpy(), p["tire_load_fl_n2_per_hz"],
+                       rtol=0, atol=0)
+
+
+def test_frf_has_the_quasi_static_and_wheel_hop_behaviour():
+    cases = ridesim.frf(scenarios=[1, 4], model="paper-no-tire-damping", f_min_hz=0.05,
+                        f_max_hz=40, points=600)
+    assert [c["scenario"] for c in cases] == [1, 4]
+    hop = []
+    for c in cases:
+        col = c["columns"]
+        own = col["tire_load_fl_n_per_road_fl"]
+        # Tire load per metre of road under the same wheel: small at low frequency (the car
+        # follows the road), peaking near wheel hop.
+        assert own[0] < 0.05 * own.max()
+        hop.append(col["f_hz"][np.argmax(own)])
+    # The stiffer run-flat 0.25 MPa tire (scenario 4) moves the peak up.
+    assert 8 < hop[0] < hop[1] < 20, hop

@@ -8,6 +8,7 @@ use crate::progress::Progress;
 use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
 use ridesim_model::Wheel;
+use ridesim_sim::spectra::{self, PsdCollector};
 use ridesim_sim::{
     CancelToken, Drive, DriveLength, DriveOutcome, McapRecording, Observers, TimeseriesWriter,
     output, select_cases, select_models,
@@ -62,6 +63,13 @@ pub struct DriveArgs {
     /// Also compute the frequency-domain expectation (linear model) and print it beside the simulation.
     #[arg(long)]
     pub spectral: bool,
+    /// Write the PSDs of the tire loads and body accelerations (Welch, over the evaluated
+    /// time) beside the linear model's response PSDs to this CSV file (`-`: standard output).
+    #[arg(long, value_name = "FILE.csv")]
+    pub psd: Option<PathBuf>,
+    /// Welch segment length of `--psd`, s (a power of two of samples at most this long).
+    #[arg(long, default_value_t = ridesim_sim::spectra::DEFAULT_PSD_SEGMENT_S, requires = "psd", allow_negative_numbers = true)]
+    pub psd_segment_s: f64,
     /// Recording options.
     #[command(flatten)]
     pub record: RecordArgs,
@@ -75,6 +83,7 @@ fn stdout_output(args: &DriveArgs) -> Result<Option<&'static str>> {
         (dash(&args.summary_json), "--summary-json -"),
         (dash(&args.record.timeseries), "--timeseries -"),
         (dash(&args.record.mcap), "--mcap -"),
+        (dash(&args.psd), "--psd -"),
         (args.format == Some(DriveFormat::Json), "--format json"),
     ]
     .into_iter()
@@ -136,7 +145,16 @@ pub fn run(args: DriveArgs, cancel: &CancelToken) -> Result<()> {
         (None, Some(t)) => DriveLength::Seconds(t),
         (None, None) => DriveLength::Default,
     };
-    args.record.check()?;
+    if args.psd.is_none() || args.record.mcap.is_some() || args.record.timeseries.is_some() {
+        args.record.check()?;
+    } else if args.record.record_rate_hz.is_some() {
+        bail!(
+            "--record-rate-hz needs --mcap FILE or --timeseries FILE.csv (--psd uses every step)"
+        );
+    }
+    if !(args.psd_segment_s.is_finite() && args.psd_segment_s > 0.0) {
+        bail!("psd_segment_s must be > 0 s, got {} s", args.psd_segment_s);
+    }
     let source = args.road.source(false)?;
     let mut rung = select_models(std::slice::from_ref(&args.model))?
         .into_iter()
@@ -168,18 +186,28 @@ pub fn run(args: DriveArgs, cancel: &CancelToken) -> Result<()> {
         args.summary_json.as_deref(),
         args.record.mcap.as_deref(),
         args.record.timeseries.as_deref(),
+        args.psd.as_deref(),
     ]
     .into_iter()
     .flatten()
     .filter(|p| !crate::out::is_stdout(p))
     .collect();
     super::common::check_outputs(&outputs, &inputs)?;
-    if let Some(p) = args
-        .summary_json
-        .as_deref()
+    for p in [args.summary_json.as_deref(), args.psd.as_deref()]
+        .into_iter()
+        .flatten()
         .filter(|p| !crate::out::is_stdout(p))
     {
         output::check_output_folder(p)?;
+    }
+    if let Some(p) = args.psd.as_deref().filter(|p| !crate::out::is_stdout(p))
+        && p.exists()
+        && !args.record.force
+    {
+        bail!(
+            "output file {} exists: give --force to replace it, or another path",
+            p.display()
+        );
     }
     let profile = drive.profile()?;
     let mcap_stdout = (on_stdout == Some("--mcap -")).then(|| McapToStdout::new(cancel));
@@ -216,6 +244,7 @@ pub fn run(args: DriveArgs, cancel: &CancelToken) -> Result<()> {
             }
         })
         .transpose()?;
+    let mut psd = args.psd.as_ref().map(|_| PsdCollector::new(&drive));
     let mut progress = Progress::steps(drive.steps, "drive");
     let outcome = {
         let mut all = Observers(vec![&mut progress as &mut dyn Observer]);
@@ -224,6 +253,9 @@ pub fn run(args: DriveArgs, cancel: &CancelToken) -> Result<()> {
         }
         if let Some(t) = series.as_mut() {
             all.0.push(t);
+        }
+        if let Some(p) = psd.as_mut() {
+            all.0.push(p);
         }
         drive.run(&profile, &mut all, Some(cancel))
     };
@@ -266,6 +298,17 @@ pub fn run(args: DriveArgs, cancel: &CancelToken) -> Result<()> {
         let text = serde_json::to_string_pretty(&json)?;
         output::write_file(path, text.as_bytes(), true, Some(cancel))?;
     }
+    let psd_csv = match (&psd, &args.psd) {
+        (Some(c), Some(path)) => {
+            let csv = spectra::write_columns(&spectra::drive_psd(&drive, c, args.psd_segment_s)?)?;
+            if !crate::out::is_stdout(path) {
+                output::write_file(path, &csv, args.record.force, Some(cancel))?;
+                crate::out::status(format!("ridesim: wrote PSD table {}", path.display()));
+            }
+            Some(csv)
+        }
+        _ => None,
+    };
     if !outcome.completed() {
         crate::out::eprint(format!(
             "ridesim: drive stopped early at step {} of {} (t = {:.3} s); the outputs cover what was simulated",
@@ -280,6 +323,7 @@ pub fn run(args: DriveArgs, cancel: &CancelToken) -> Result<()> {
         Some("--summary-json -" | "--format json") => crate::out::print_data(
             format!("{}\n", serde_json::to_string_pretty(&json)?).as_bytes(),
         )?,
+        Some("--psd -") => crate::out::print_data(psd_csv.as_deref().unwrap_or_default())?,
         Some(_) => {}
     }
     if !outcome.completed() {

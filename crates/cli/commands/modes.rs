@@ -52,6 +52,59 @@ pub struct ModesArgs {
     /// Image format of `--heatmap -` (a file's comes from its extension).
     #[arg(long, value_enum, default_value_t = ImageFormat::Svg)]
     pub image_format: ImageFormat,
+    /// Also write the transfer functions road → tire load and road → body acceleration
+    /// (magnitude and phase, every output per road input under each wheel) of each case to this
+    /// CSV file; `-`: to standard output instead of the table.
+    #[arg(long, value_name = "FILE.csv")]
+    pub frf: Option<PathBuf>,
+    /// Lowest frequency of `--frf`, Hz.
+    #[arg(
+        long,
+        default_value_t = 0.1,
+        requires = "frf",
+        allow_negative_numbers = true
+    )]
+    pub frf_min_hz: f64,
+    /// Highest frequency of `--frf`, Hz.
+    #[arg(
+        long,
+        default_value_t = 50.0,
+        requires = "frf",
+        allow_negative_numbers = true
+    )]
+    pub frf_max_hz: f64,
+    /// Number of log-spaced frequencies of `--frf`.
+    #[arg(long, default_value_t = 400, requires = "frf")]
+    pub frf_points: usize,
+    /// Replace an existing `--frf` file.
+    #[arg(long, requires = "frf")]
+    pub force: bool,
+}
+
+/// The transfer-function table of every case: a `scenario` column, then the columns of
+/// [`ridesim_sim::spectra::frf_columns`], one block of rows per case.
+fn frf_csv(cases: &[ridesim_sim::Case], options: ModelOptions, f_hz: &[f64]) -> Result<Vec<u8>> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    let mut header = false;
+    for c in cases {
+        let model = ridesim_model::Model::new(&c.vehicle, options)?;
+        let cols = ridesim_sim::spectra::frf_columns(&model, f_hz);
+        if !header {
+            let mut names = vec!["scenario".to_string()];
+            names.extend(cols.iter().map(|c| c.0.clone()));
+            w.write_record(&names)?;
+            header = true;
+        }
+        let key = c
+            .scenario
+            .map_or_else(|| "custom".to_string(), |n| n.to_string());
+        for r in 0..f_hz.len() {
+            let mut row = vec![key.clone()];
+            row.extend(cols.iter().map(|c| c.1[r].to_string()));
+            w.write_record(&row)?;
+        }
+    }
+    Ok(w.into_inner()?)
 }
 
 /// The readable table.
@@ -153,6 +206,28 @@ pub fn run(args: ModesArgs) -> Result<()> {
             );
         }
     }
+    if let Some(path) = &args.frf {
+        if crate::out::is_stdout(path)
+            && (args.format != OutputFormat::Table
+                || args.heatmap.as_deref().is_some_and(crate::out::is_stdout))
+        {
+            bail!("--frf - and another output both write to standard output: give --frf a file");
+        }
+        if !crate::out::is_stdout(path) {
+            let tires: Vec<String> = args.tires.iter().cloned().collect();
+            let inputs = super::common::input_files(args.vehicle.as_deref(), &tires, &[], &[]);
+            super::common::check_outputs(&[path.as_path()], &inputs)?;
+            ridesim_sim::output::check_output_folder(path)?;
+        }
+    }
+    let f_hz = match &args.frf {
+        Some(_) => Some(ridesim_sim::spectra::log_grid(
+            args.frf_min_hz,
+            args.frf_max_hz,
+            args.frf_points,
+        )?),
+        None => None,
+    };
     let cases = select_cases(
         &args.scenario,
         args.vehicle.as_deref(),
@@ -161,6 +236,17 @@ pub fn run(args: ModesArgs) -> Result<()> {
     )?;
     let options = ModelOptions::with_tire_damping(!args.no_tire_damping);
     let results = analyse(&cases, options)?;
+    if let (Some(path), Some(f_hz)) = (&args.frf, &f_hz) {
+        let bytes = frf_csv(&cases, options, f_hz)?;
+        if crate::out::is_stdout(path) {
+            return crate::out::print_data(&bytes);
+        }
+        ridesim_sim::output::write_file(path, &bytes, args.force, None)?;
+        crate::out::status(format!(
+            "ridesim: wrote transfer functions {}",
+            path.display()
+        ));
+    }
     if let Some(path) = &args.heatmap {
         let fig = heatmap(&results, options.tire_damping);
         if save_plot(path, &fig, args.image_format)? {

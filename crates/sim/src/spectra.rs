@@ -135,7 +135,7 @@ pub fn drive_psd(
 pub fn log_grid(f_min_hz: f64, f_max_hz: f64, points: usize) -> SimResult<Vec<f64>> {
     if !(f_min_hz.is_finite() && f_max_hz.is_finite() && f_min_hz > 0.0 && f_max_hz > f_min_hz) {
         return Err(SimError::Inconsistent(format!(
-            "the frequency range must satisfy 0 < f_min_hz < f_max_hz, got {f_min_hz} Hz to {f_max_hz} Hz"
+            "frf_min_hz must be > 0 Hz and below frf_max_hz, got frf_min_hz = {f_min_hz} Hz, frf_max_hz = {f_max_hz} Hz"
         )));
     }
     if points < 2 {
