@@ -391,7 +391,10 @@ fn issue_14_report_html_is_self_contained_and_complete() {
             svgs += 1;
         }
     }
-    assert_eq!(svgs, 5, "dlc, tradeoff, lift-off, modes, envelope");
+    assert_eq!(
+        svgs, 6,
+        "dlc, tradeoff, lift-off, modes, tire-load PSD, envelope"
+    );
     assert_eq!(srcs.len(), svgs);
     // Findings first, then parameters, options, version and command line.
     let at = |needle: &str| {

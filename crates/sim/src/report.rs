@@ -130,6 +130,9 @@ pub fn write_report_with(
     for (stem, caption) in figure_list(study, envelope.is_some()) {
         let file = format!("{stem}.svg");
         let path = dir.join(&file);
+        if stem == "tire_load_psd" && !path.exists() {
+            continue; // no road of the study has a spectrum (e.g. an unfitted profile)
+        }
         let svg = std::fs::read(&path)
             .map_err(|e| SimError::io(format!("cannot read {}", path.display()), e))?;
         figures.push(ReportFigure { file, caption, svg });
@@ -174,6 +177,12 @@ fn figure_list(study: &Study, envelope: bool) -> Vec<(&'static str, String)> {
             "Natural frequencies per mode and tire set (the paper's Fig. 4)".to_string(),
         ),
     ];
+    f.push((
+        "tire_load_psd",
+        format!(
+            "Front-left tire-load PSD of the steadiest and the least steady front set at {v:.0} km/h (model {headline}, spectral solution)"
+        ),
+    ));
     if envelope {
         f.push((
             "envelope",
@@ -1093,6 +1102,7 @@ pub fn report_md_with(
          - `tradeoff.svg/.png`: comfort (Wk RMS) against road holding (front DLC) per tire set (model `{headline}`)\n\
          - `liftoff_vs_speed.svg/.png`: lift-off fraction against speed on the roughest road (model `{headline}`)\n\
          - `modes_heatmap.svg/.png`: natural frequencies per mode and tire set (the paper's Fig. 4)\n\
+         - `tire_load_psd.svg/.png`: front-left tire-load PSD of the steadiest and least steady front set, class C (or the first road) at the middle speed (model `{headline}`, spectral solution)\n\
          - `envelope.svg/.png`: the safe-speed envelope per tire set and road class (model `{headline}`, when the study has class roads)\n",
         mid(speeds)
     );
@@ -1326,6 +1336,7 @@ pub fn plots(
         chart: lift,
         flagged: flagged_lift,
     };
+    let psd = tire_load_psd_chart(study, sweep)?;
     let mut heat = crate::modal::heatmap(modal, tire_damping);
     heat.cols = cases.iter().map(|c| c.label.clone()).collect();
     for ext in ["svg", "png"] {
@@ -1333,8 +1344,97 @@ pub fn plots(
         save(&dir.join(format!("liftoff_vs_speed.{ext}")), &lift)?;
         save(&dir.join(format!("tradeoff.{ext}")), &trade)?;
         save(&dir.join(format!("modes_heatmap.{ext}")), &heat)?;
+        if let Some(p) = &psd {
+            save(&dir.join(format!("tire_load_psd.{ext}")), p)?;
+        }
     }
     Ok(())
+}
+
+/// The front-left tire-load PSD (the linear model's response PSD on the road's spectrum) of the
+/// headline model's steadiest and least steady front set (by mean front DLC) on class C, or the
+/// first road with a spectrum, at the middle speed. `None` when no road has a spectrum.
+fn tire_load_psd_chart(study: &Study, sweep: &StudyResult) -> SimResult<Option<LineChart>> {
+    let headline = study.headline_model();
+    let Some(mi) = study.models.iter().position(|m| m.name == headline) else {
+        return Ok(None);
+    };
+    let v = mid(&study.speeds_kmh);
+    let Some(si) = study.speeds_kmh.iter().position(|&x| x == v) else {
+        return Ok(None);
+    };
+    let order = study
+        .roads
+        .iter()
+        .enumerate()
+        .filter(|(_, r)| r.label == "class C")
+        .chain(study.roads.iter().enumerate());
+    let f_hz: Vec<f64> = (0..=98).map(|k| 0.5 + 0.25 * k as f64).collect();
+    for (ri, road) in order {
+        let mut rows: Vec<&AggRow> = sweep
+            .aggregates
+            .iter()
+            .filter(|a| a.model == headline && a.road == road.label && a.speed_kmh == v)
+            .collect();
+        if rows.len() < 2 {
+            continue;
+        }
+        rows.sort_by(|a, b| a.front("dlc").0.total_cmp(&b.front("dlc").0));
+        let mut series = Vec::new();
+        for (k, (row, what)) in [
+            (rows[0], "steadiest"),
+            (rows[rows.len() - 1], "least steady"),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let Some(ci) = study.cases.iter().position(|c| c.label == row.tire_set) else {
+                continue;
+            };
+            let slot = crate::study::StudySlot {
+                model: mi,
+                case: ci,
+                road: ri,
+                speed: si,
+                seed: study.seeds.first().copied(),
+            };
+            let Some(p) = study.drive(&slot)?.response_psd(&f_hz) else {
+                break;
+            };
+            let pts: Vec<(f64, f64)> = f_hz
+                .iter()
+                .zip(&p.tire_load_n2_per_hz[ridesim_model::Wheel::FL])
+                .filter(|(_, g)| **g > 0.0 && g.is_finite())
+                .map(|(f, g)| (*f, g.log10()))
+                .collect();
+            series.push(Series {
+                label: format!(
+                    "{} ({what}, front DLC {:.3})",
+                    row.tire_set,
+                    row.front("dlc").0
+                ),
+                points: pts,
+                dashed: k == 1,
+                color: k,
+                marker: Marker::nth(k),
+                y_err: Vec::new(),
+            });
+        }
+        if series.len() == 2 {
+            return Ok(Some(LineChart {
+                title: format!(
+                    "Front-left tire-load PSD, {} at {v:.0} km/h (model {headline})",
+                    road.label
+                ),
+                caption: "the linear model's response PSD on the road's spectrum (spectral solution), log10 of N²/Hz; its integral is the dynamic load variance; `ridesim drive --psd` gives the simulated PSD beside it".into(),
+                x_label: "frequency [Hz]".into(),
+                y_label: "log10 tire-load PSD [N²/Hz]".into(),
+                series,
+                x_ticks: None,
+            }));
+        }
+    }
+    Ok(None)
 }
 
 #[cfg(test)]
