@@ -69,7 +69,7 @@ fn drive_writes_a_complete_indexed_file_that_inspect_accepts() {
     for w in ["fl", "fr", "rl", "rr"] {
         assert_eq!(counts[&format!("/wheel/{w}")], 10_001);
     }
-    assert_eq!(counts["/tf"], 601); // 60 Hz
+    assert_eq!(counts["/tf"], 501); // 50 Hz
     assert!(counts["/scene"] >= 5, "{counts:?}");
     assert!(
         meta["settings"]
@@ -268,9 +268,15 @@ fn shipped_layout_refers_to_real_topics_and_fields() {
     };
     let mut plotted = Vec::new();
     for (id, cfg) in panels {
+        // Foxglove reads `foxglovePanelTitle`, Lichtblick `lichtblickPanelTitle`: both, equal.
+        let title = cfg["foxglovePanelTitle"].as_str().unwrap_or_default();
+        assert!(!title.is_empty(), "{id}: no foxglovePanelTitle");
+        assert_eq!(cfg["lichtblickPanelTitle"], title, "{id}: lichtblickPanelTitle");
         if id.starts_with("3D!") {
             assert_eq!(cfg["followTf"], ridesim_record::BODY_FRAME);
             assert_eq!(cfg["topics"]["/scene"]["visible"], true);
+            // Transform preloading (Lichtblick's default is off, with an info alert).
+            assert_eq!(cfg["scene"]["transforms"]["enablePreloading"], true, "{id}");
         }
         if let Some(paths) = cfg.get("paths").and_then(|p| p.as_array()) {
             for p in paths {

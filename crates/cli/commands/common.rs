@@ -267,7 +267,7 @@ pub struct RecordArgs {
     /// [default: the simulation rate 1/dt].
     #[arg(long, value_name = "HZ", allow_negative_numbers = true)]
     pub record_rate_hz: Option<f64>,
-    /// Rate of the 3D topics /tf and /scene, Hz [default: 60, or the simulation rate if lower].
+    /// Rate of the 3D topics /tf and /scene, Hz [default: 50, or the simulation rate if lower].
     #[arg(
         long,
         value_name = "HZ",

@@ -1,5 +1,5 @@
 //! Recording throughput: messages/s and MB/s of a synthetic 1 kHz drive written to memory
-//! (signals at every step, 3D topics at 60 Hz, as `ridesim drive --mcap` does by default).
+//! (signals at every step, 3D topics at 50 Hz, as `ridesim drive --mcap` does by default).
 //!
 //! `cargo bench -p ridesim-record --bench record`
 

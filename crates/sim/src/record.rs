@@ -19,8 +19,9 @@ use serde_json::Value;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
-/// Default rate of the 3D topics, Hz.
-pub const DEFAULT_SCENE_RATE_HZ: f64 = 60.0;
+/// Default rate of the 3D topics, Hz: 50, below the 60 Hz above which Foxglove and Lichtblick
+/// raise their "high frequency topics" alert (a 60 Hz `/tf` counts as 60.03 Hz there).
+pub const DEFAULT_SCENE_RATE_HZ: f64 = 50.0;
 /// Spacing of the road points drawn in `/scene`, m (at least; the profile's own spacing if larger).
 const SCENE_ROAD_DX_M: f64 = 0.1;
 
