@@ -52,6 +52,25 @@ pub enum RecordError {
     /// Invalid recorder setup (geometry, road profile, rates).
     #[error("invalid recorder setup: {0}")]
     Setup(String),
+    /// A live-view address that is not `HOST:PORT`.
+    #[error("invalid live address {addr:?}: {reason}")]
+    LiveAddress {
+        /// The address as given.
+        addr: String,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// The live-view server could not listen on its address (in use, not on this machine, ...).
+    #[error("cannot listen on {addr}: {reason}")]
+    Listen {
+        /// The address, `HOST:PORT`.
+        addr: String,
+        /// Why, in words ("address in use", ...).
+        reason: String,
+    },
+    /// The live-view server failed (a channel or the server could not be set up).
+    #[error("live view failed: {0}")]
+    Live(String),
 }
 
 /// Result alias of the recorder.

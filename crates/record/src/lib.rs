@@ -23,6 +23,9 @@
 //! returns a [`FileCheck`]: channels, counts, time range, metadata, attachments and the findings.
 //! `ridesim inspect` renders it.
 //!
+//! [`LiveServer`] serves the same topics and messages live over the Foxglove WebSocket protocol
+//! (the official Foxglove SDK's server); [`MessageEncoder`] makes the messages for both.
+//!
 //! This crate knows nothing of the solver: its callers convert solver samples into [`BodyFrame`],
 //! [`WheelFrame`] and [`PoseFrame`].
 //!
@@ -58,9 +61,11 @@
 #![deny(missing_docs)]
 
 mod check;
+mod encoder;
 mod error;
 mod frames;
 mod json;
+mod live;
 mod recorder;
 mod schemas;
 
@@ -73,11 +78,13 @@ pub use check::{
     AttachmentInfo, CHECKS, ChannelSummary, FileCheck, FrameEdge, HeaderInfo, MetadataInfo,
     TimeRange, check_bytes, check_file, check_reader,
 };
+pub use encoder::{MessageEncoder, Topic};
 pub use error::{RecordError, RecordResult};
 pub use frames::{
     BODY_FRAME, BodyFrame, PoseFrame, RoadSurface, VehicleGeometry, WORLD_FRAME, WheelFrame,
     wheel_frame,
 };
+pub use live::{DEFAULT_LIVE_ADDR, LiveServer, parse_live_addr};
 pub use recorder::{
     BASE_TIME_NS, Compression, FileRecorder, FileWriter, LIBRARY, LimitedWriter, RecordStats,
     Recorder, RecorderOptions, temp_path_for,

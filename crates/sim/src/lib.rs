@@ -41,6 +41,7 @@ pub mod drive;
 pub mod envelope;
 mod error;
 pub mod ladder;
+pub mod live;
 pub mod modal;
 pub mod output;
 pub mod plot;
@@ -59,6 +60,7 @@ pub use drive::{
     Drive, DriveLength, DriveOutcome, DriveRoad, DriveSettings, NoObserver, Observers,
 };
 pub use error::{SimError, SimResult};
+pub use live::{LiveOptions, LiveSpeed, LiveView};
 pub use ladder::{ModelRung, builtin_models, find_model, select_models};
 pub use record::{McapRecording, RecordingOptions};
 pub use road_source::{ProfileRoad, RoadOverrides, RoadSource};

@@ -87,6 +87,123 @@ pub fn check_rate(option: &str, rate_hz: f64, dt_s: f64) -> SimResult<f64> {
     Ok(rate_hz)
 }
 
+/// What a step gives the recorder: `/tf` frames at the scene rate, signal frames at the record
+/// rate. Shared by [`McapRecording`] and the live view ([`crate::live::LiveView`]), so both send
+/// the same messages for the same drive.
+#[derive(Clone, Debug)]
+pub(crate) struct StepFrames {
+    wk: WkFilter,
+    signals: Decimator,
+    scene: Decimator,
+    /// World x of the CG at step 0, m (world x = road profile distance).
+    cg_start_x_m: f64,
+    /// The rates chosen, Hz.
+    pub(crate) record_rate_hz: f64,
+    pub(crate) scene_rate_hz: f64,
+}
+
+/// The frames of one step (either may be absent at a step between samples).
+pub(crate) struct Step {
+    pub(crate) log_time_ns: u64,
+    pub(crate) pose: Option<PoseFrame>,
+    pub(crate) signals: Option<(BodyFrame, Corners<WheelFrame>)>,
+}
+
+impl StepFrames {
+    /// Frames of `drive` at `record_rate_hz` (default 1/dt) and `scene_rate_hz` (default
+    /// [`DEFAULT_SCENE_RATE_HZ`] or 1/dt if lower).
+    ///
+    /// # Errors
+    /// A rate ≤ 0 or above the simulation rate, naming the option.
+    pub(crate) fn new(
+        drive: &Drive,
+        record_rate_hz: Option<f64>,
+        scene_rate_hz: Option<f64>,
+    ) -> SimResult<StepFrames> {
+        let dt_s = drive.settings.dt_s;
+        let sim_rate_hz = 1.0 / dt_s;
+        let record_rate_hz = match record_rate_hz {
+            Some(r) => check_rate("record_rate_hz", r, dt_s)?,
+            None => sim_rate_hz,
+        };
+        let scene_rate_hz = match scene_rate_hz {
+            Some(r) => check_rate("scene_rate_hz", r, dt_s)?,
+            None => DEFAULT_SCENE_RATE_HZ.min(sim_rate_hz),
+        };
+        let rear_x_m = drive.model.corners[Wheel::RL].x_m;
+        Ok(StepFrames {
+            wk: WkFilter::new(dt_s),
+            signals: Decimator::new(dt_s, record_rate_hz),
+            scene: Decimator::new(dt_s, scene_rate_hz),
+            cg_start_x_m: drive.start_m - rear_x_m,
+            record_rate_hz,
+            scene_rate_hz,
+        })
+    }
+
+    /// The frames of `s` (call once per step, in order: the Wk filter runs at every step).
+    pub(crate) fn step(&mut self, s: &StepSample) -> Step {
+        let wk = self.wk.filter(s.body.heave_acc_m_per_s2);
+        let pose = self.scene.due(s.step).then(|| PoseFrame {
+            x_m: self.cg_start_x_m + s.distance_m,
+            heave_m: s.body.heave_m,
+            roll_rad: s.body.roll_rad,
+            pitch_rad: s.body.pitch_rad,
+            wheel_hop_m: s.wheels.map(|_, w| w.hop_m),
+        });
+        let signals = self.signals.due(s.step).then(|| {
+            let b = &s.body;
+            let body = BodyFrame {
+                t_s: s.t_s,
+                distance_m: s.distance_m,
+                heave_m: b.heave_m,
+                roll_rad: b.roll_rad,
+                pitch_rad: b.pitch_rad,
+                heave_rate_m_per_s: b.heave_rate_m_per_s,
+                roll_rate_rad_per_s: b.roll_rate_rad_per_s,
+                pitch_rate_rad_per_s: b.pitch_rate_rad_per_s,
+                heave_acc_m_per_s2: b.heave_acc_m_per_s2,
+                roll_acc_rad_per_s2: b.roll_acc_rad_per_s2,
+                pitch_acc_rad_per_s2: b.pitch_acc_rad_per_s2,
+                heave_acc_wk_m_per_s2: wk,
+            };
+            let wheels: Corners<WheelFrame> = s.wheels.map(|_, w| WheelFrame {
+                hop_m: w.hop_m,
+                hop_rate_m_per_s: w.hop_rate_m_per_s,
+                road_m: w.road_m,
+                body_corner_m: w.body_corner_m,
+                suspension_travel_m: w.suspension_travel_m,
+                tire_deflection_m: w.tire_deflection_m,
+                tire_load_n: w.tire_load_n,
+                dynamic_load_n: w.dynamic_load_n,
+                in_contact: w.in_contact,
+            });
+            (body, wheels)
+        });
+        Step {
+            log_time_ns: log_time_ns(s),
+            pose,
+            signals,
+        }
+    }
+}
+
+/// The car geometry and road surface drawn in `/scene` for `drive` over `profile`.
+pub(crate) fn scene_inputs(drive: &Drive, profile: &TwoTrackProfile) -> (VehicleGeometry, RoadSurface) {
+    let model = &drive.model;
+    let road = RoadSurface {
+        dx_m: profile.dx_m,
+        start_x_m: 0.0,
+        left_m: profile.left_m.clone(),
+        right_m: profile.right_m.clone(),
+        left_y_m: model.corners[Wheel::FL].y_m,
+        right_y_m: model.corners[Wheel::FR].y_m,
+    }
+    .decimated(SCENE_ROAD_DX_M);
+    let geometry = VehicleGeometry::passenger_car(model.corners.map(|_, c| [c.x_m, c.y_m]));
+    (geometry, road)
+}
+
 /// Metadata records and attachments written at the end.
 #[derive(Debug)]
 struct Pending {
@@ -97,11 +214,7 @@ struct Pending {
 /// Records every step it observes into an MCAP file.
 pub struct McapRecording {
     file: FileRecorder,
-    wk: WkFilter,
-    signals: Decimator,
-    scene: Decimator,
-    /// World x of the CG at step 0, m (world x = road profile distance).
-    cg_start_x_m: f64,
+    frames: StepFrames,
     observed: u64,
     stopped: bool,
     pending: Pending,
@@ -188,27 +301,10 @@ impl McapRecording {
     ) -> SimResult<McapRecording> {
         let dt_s = drive.settings.dt_s;
         let sim_rate_hz = 1.0 / dt_s;
-        let record_rate_hz = match options.record_rate_hz {
-            Some(r) => check_rate("record_rate_hz", r, dt_s)?,
-            None => sim_rate_hz,
-        };
-        let scene_rate_hz = match options.scene_rate_hz {
-            Some(r) => check_rate("scene_rate_hz", r, dt_s)?,
-            None => DEFAULT_SCENE_RATE_HZ.min(sim_rate_hz),
-        };
-        let model = &drive.model;
-        let rear_x_m = model.corners[Wheel::RL].x_m;
-        let road = RoadSurface {
-            dx_m: profile.dx_m,
-            start_x_m: 0.0,
-            left_m: profile.left_m.clone(),
-            right_m: profile.right_m.clone(),
-            left_y_m: model.corners[Wheel::FL].y_m,
-            right_y_m: model.corners[Wheel::FR].y_m,
-        }
-        .decimated(SCENE_ROAD_DX_M);
+        let frames = StepFrames::new(drive, options.record_rate_hz, options.scene_rate_hz)?;
+        let (record_rate_hz, scene_rate_hz) = (frames.record_rate_hz, frames.scene_rate_hz);
+        let (geometry, road) = scene_inputs(drive, profile);
         let rec_options = RecorderOptions::new().byte_limit(options.max_bytes);
-        let geometry = VehicleGeometry::passenger_car(model.corners.map(|_, c| [c.x_m, c.y_m]));
         // The temporary file is created and registered as one step (an abort that removes the
         // registered temporaries either comes first and refuses it, or removes it).
         let temp = ridesim_record::temp_path_for(&options.path);
@@ -267,10 +363,7 @@ impl McapRecording {
         };
         Ok(McapRecording {
             file,
-            wk: WkFilter::new(dt_s),
-            signals: Decimator::new(dt_s, record_rate_hz),
-            scene: Decimator::new(dt_s, scene_rate_hz),
-            cg_start_x_m: rear_axle_start_m - rear_x_m,
+            frames,
             observed: 0,
             stopped: false,
             pending,
@@ -298,46 +391,12 @@ impl McapRecording {
     }
 
     fn record(&mut self, s: &StepSample) -> ridesim_record::RecordResult<()> {
-        let wk = self.wk.filter(s.body.heave_acc_m_per_s2);
-        let t = log_time_ns(s);
-        if self.scene.due(s.step) {
-            let pose = PoseFrame {
-                x_m: self.cg_start_x_m + s.distance_m,
-                heave_m: s.body.heave_m,
-                roll_rad: s.body.roll_rad,
-                pitch_rad: s.body.pitch_rad,
-                wheel_hop_m: s.wheels.map(|_, w| w.hop_m),
-            };
-            self.file.recorder().write_pose(t, &pose)?;
+        let step = self.frames.step(s);
+        if let Some(pose) = &step.pose {
+            self.file.recorder().write_pose(step.log_time_ns, pose)?;
         }
-        if self.signals.due(s.step) {
-            let b = &s.body;
-            let body = BodyFrame {
-                t_s: s.t_s,
-                distance_m: s.distance_m,
-                heave_m: b.heave_m,
-                roll_rad: b.roll_rad,
-                pitch_rad: b.pitch_rad,
-                heave_rate_m_per_s: b.heave_rate_m_per_s,
-                roll_rate_rad_per_s: b.roll_rate_rad_per_s,
-                pitch_rate_rad_per_s: b.pitch_rate_rad_per_s,
-                heave_acc_m_per_s2: b.heave_acc_m_per_s2,
-                roll_acc_rad_per_s2: b.roll_acc_rad_per_s2,
-                pitch_acc_rad_per_s2: b.pitch_acc_rad_per_s2,
-                heave_acc_wk_m_per_s2: wk,
-            };
-            let wheels: Corners<WheelFrame> = s.wheels.map(|_, w| WheelFrame {
-                hop_m: w.hop_m,
-                hop_rate_m_per_s: w.hop_rate_m_per_s,
-                road_m: w.road_m,
-                body_corner_m: w.body_corner_m,
-                suspension_travel_m: w.suspension_travel_m,
-                tire_deflection_m: w.tire_deflection_m,
-                tire_load_n: w.tire_load_n,
-                dynamic_load_n: w.dynamic_load_n,
-                in_contact: w.in_contact,
-            });
-            self.file.recorder().write_signals(t, &body, &wheels)?;
+        if let Some((body, wheels)) = &step.signals {
+            self.file.recorder().write_signals(step.log_time_ns, body, wheels)?;
         }
         Ok(())
     }
