@@ -267,14 +267,32 @@ pub struct RecordArgs {
     /// [default: the simulation rate 1/dt].
     #[arg(long, value_name = "HZ", allow_negative_numbers = true)]
     pub record_rate_hz: Option<f64>,
-    /// Rate of the 3D topics /tf and /scene, Hz [default: 50, or the simulation rate if lower].
+    /// Rate of the 3D topics /tf and /scene (of --mcap and --live), Hz [default: 50, or the
+    /// simulation rate if lower].
+    #[arg(long, value_name = "HZ", allow_negative_numbers = true)]
+    pub scene_rate_hz: Option<f64>,
+    /// Serve the drive live to Foxglove or Lichtblick over the Foxglove WebSocket protocol on
+    /// ADDR (HOST:PORT) [default if given alone: 127.0.0.1:8765]; see docs/foxglove.md.
     #[arg(
         long,
-        value_name = "HZ",
-        requires = "mcap",
+        value_name = "ADDR",
+        num_args = 0..=1,
+        default_missing_value = ridesim_record::DEFAULT_LIVE_ADDR
+    )]
+    pub live: Option<String>,
+    /// Pacing of --live: simulated seconds per wall-clock second (1 = real time, 2 = twice as
+    /// fast), or `max` for as fast as the simulation runs [default: 1].
+    #[arg(
+        long,
+        value_name = "FACTOR|max",
+        requires = "live",
         allow_negative_numbers = true
     )]
-    pub scene_rate_hz: Option<f64>,
+    pub live_speed: Option<String>,
+    /// With --live: start the drive only once a viewer has connected and subscribed (Ctrl-C
+    /// stops the wait) [default: start at once].
+    #[arg(long, requires = "live")]
+    pub live_wait: bool,
     /// Overwrite an existing MCAP or time-series file.
     #[arg(long)]
     pub force: bool,
@@ -287,13 +305,37 @@ impl RecordArgs {
     /// Checks the flags that need an output file.
     pub fn check(&self) -> Result<()> {
         let any = self.mcap.is_some() || self.timeseries.is_some();
-        if !any && self.record_rate_hz.is_some() {
-            bail!("--record-rate-hz needs --mcap FILE or --timeseries FILE.csv");
+        if !any && self.live.is_none() && self.record_rate_hz.is_some() {
+            bail!("--record-rate-hz needs --mcap FILE, --timeseries FILE.csv or --live");
+        }
+        if self.mcap.is_none() && self.live.is_none() && self.scene_rate_hz.is_some() {
+            bail!("--scene-rate-hz needs --mcap FILE or --live");
         }
         if !any && self.force {
             bail!("--force needs --mcap FILE or --timeseries FILE.csv");
         }
         Ok(())
+    }
+
+    /// The live-view options, if `--live` was given.
+    ///
+    /// # Errors
+    /// An address that is not HOST:PORT, a `--live-speed` that is not a factor > 0 or `max`.
+    pub fn live_options(&self) -> Result<Option<ridesim_sim::LiveOptions>> {
+        let Some(addr) = &self.live else {
+            return Ok(None);
+        };
+        ridesim_record::parse_live_addr(addr).map_err(|e| anyhow::anyhow!("--live: {e}"))?;
+        let speed = match &self.live_speed {
+            Some(s) => ridesim_sim::LiveSpeed::parse("live_speed", s)?,
+            None => ridesim_sim::LiveSpeed::default(),
+        };
+        Ok(Some(ridesim_sim::LiveOptions {
+            addr: addr.clone(),
+            speed,
+            record_rate_hz: self.record_rate_hz,
+            scene_rate_hz: self.scene_rate_hz,
+        }))
     }
 
     /// The MCAP recording options, if recording.

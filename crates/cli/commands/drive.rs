@@ -1,5 +1,5 @@
 //! `ridesim drive`: one car, one road, one speed. Resolves the drive with the library, runs it
-//! with a progress bar (and the MCAP recorder / time-series writer when asked), prints the
+//! with a progress bar (and the MCAP recorder / time-series writer / live view when asked), prints the
 //! summary table and optionally the frequency-domain expectation beside it.
 
 use super::common::{RecordArgs, RoadOptions, SimOptions};
@@ -9,8 +9,8 @@ use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
 use ridesim_model::Wheel;
 use ridesim_sim::{
-    CancelToken, Drive, DriveLength, DriveOutcome, McapRecording, Observers, TimeseriesWriter,
-    output, select_cases, select_models,
+    CancelToken, Drive, DriveLength, DriveOutcome, LiveSpeed, LiveView, McapRecording, Observers,
+    TimeseriesWriter, output, select_cases, select_models,
 };
 use ridesim_solver::{BodySummary, DriveSummary, Observer};
 use std::fmt::Write as _;
@@ -137,6 +137,7 @@ pub fn run(args: DriveArgs, cancel: &CancelToken) -> Result<()> {
         (None, None) => DriveLength::Default,
     };
     args.record.check()?;
+    let live_options = args.record.live_options()?;
     let source = args.road.source(false)?;
     let mut rung = select_models(std::slice::from_ref(&args.model))?
         .into_iter()
@@ -182,6 +183,30 @@ pub fn run(args: DriveArgs, cancel: &CancelToken) -> Result<()> {
         output::check_output_folder(p)?;
     }
     let profile = drive.profile()?;
+    // The live view first: a busy address fails before any file is started, and the wait for
+    // a viewer comes before the drive.
+    let mut live = live_options
+        .as_ref()
+        .map(|o| LiveView::start(o, &drive, &profile, Some(cancel)))
+        .transpose()?;
+    if let (Some(l), Some(o)) = (&live, &live_options) {
+        let pace = match o.speed {
+            LiveSpeed::Max => "as fast as it runs".to_string(),
+            LiveSpeed::Factor(f) if f == 1.0 => "in real time".to_string(),
+            LiveSpeed::Factor(f) => format!("at {f}x real time"),
+        };
+        crate::out::status(format!(
+            "ridesim: live on {} (Foxglove or Lichtblick: Open connection → Foxglove WebSocket → {}), {pace}",
+            l.url(),
+            l.url()
+        ));
+        if args.record.live_wait {
+            crate::out::status("ridesim: waiting for a viewer to connect (Ctrl-C stops)");
+            if !l.wait_for_viewer() {
+                return Err(Interrupted.into());
+            }
+        }
+    }
     let mcap_stdout = (on_stdout == Some("--mcap -")).then(|| McapToStdout::new(cancel));
     let mut recorder = args
         .record
@@ -225,9 +250,16 @@ pub fn run(args: DriveArgs, cancel: &CancelToken) -> Result<()> {
         if let Some(t) = series.as_mut() {
             all.0.push(t);
         }
+        if let Some(l) = live.as_mut() {
+            all.0.push(l);
+        }
         drive.run(&profile, &mut all, Some(cancel))
     };
     progress.finish();
+    let live_failure = live.as_mut().and_then(LiveView::take_failure);
+    if let Some(l) = live {
+        l.finish();
+    }
     // A writer's own error (typed: a full disk is exit 1) rather than the solver's text of it.
     let outcome = match outcome {
         Ok(o) => o,
@@ -237,6 +269,9 @@ pub fn run(args: DriveArgs, cancel: &CancelToken) -> Result<()> {
             }
             if let Some(f) = series.as_mut().and_then(TimeseriesWriter::take_failure) {
                 return Err(f.into());
+            }
+            if let Some(f) = live_failure {
+                return Err(ridesim_sim::SimError::from(f).into());
             }
             return Err(e.into());
         }

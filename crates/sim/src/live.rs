@@ -240,14 +240,14 @@ mod tests {
 
     #[test]
     fn speeds_parse_or_name_the_flag_and_value() {
-        assert_eq!(LiveSpeed::parse("--live-speed", "max").unwrap(), LiveSpeed::Max);
+        assert_eq!(LiveSpeed::parse("live_speed", "max").unwrap(), LiveSpeed::Max);
         assert_eq!(
-            LiveSpeed::parse("--live-speed", "2.5").unwrap(),
+            LiveSpeed::parse("live_speed", "2.5").unwrap(),
             LiveSpeed::Factor(2.5)
         );
         for bad in ["0", "-1", "inf", "NaN", "fast", ""] {
-            let e = LiveSpeed::parse("--live-speed", bad).unwrap_err().to_string();
-            assert!(e.contains("--live-speed") && e.contains("> 0"), "{bad}: {e}");
+            let e = LiveSpeed::parse("live_speed", bad).unwrap_err().to_string();
+            assert!(e.contains("live_speed") && e.contains("> 0"), "{bad}: {e}");
         }
     }
 }
