@@ -17,6 +17,8 @@ mod road;
 mod cli_road;
 // `ridesim drive --mcap` and `ridesim inspect` end to end (MCAP recorder).
 mod cli_mcap;
+// `ridesim drive --live`: a WebSocket client subscribes and decodes the drive.
+mod cli_live;
 // Drives over any road: road files at every speed, CSV/OpenCRG profiles, time series.
 mod cli_any_road;
 mod cli_events;
