@@ -90,10 +90,9 @@ fn connect(port: u16) -> Socket {
                 let mut request = format!("ws://127.0.0.1:{port}")
                     .into_client_request()
                     .unwrap();
-                request.headers_mut().insert(
-                    "Sec-WebSocket-Protocol",
-                    "foxglove.sdk.v1".parse().unwrap(),
-                );
+                request
+                    .headers_mut()
+                    .insert("Sec-WebSocket-Protocol", "foxglove.sdk.v1".parse().unwrap());
                 let (socket, response) =
                     tungstenite::client::client(request, stream).expect("WebSocket handshake");
                 assert_eq!(
@@ -159,7 +158,10 @@ fn a_websocket_client_subscribes_and_receives_the_drive() {
     let mut socket = connect(port);
     let (info, channels) = handshake(&mut socket);
     assert!(
-        info["name"].as_str().unwrap_or_default().starts_with("ridesim"),
+        info["name"]
+            .as_str()
+            .unwrap_or_default()
+            .starts_with("ridesim"),
         "{info}"
     );
     assert!(
@@ -247,7 +249,10 @@ fn a_websocket_client_subscribes_and_receives_the_drive() {
         assert!(load.is_finite() && load >= 0.0, "{v}");
         assert!((load - dynamic - static_n).abs() < 1e-6 * static_n, "{v}");
         assert!(load < 3.0 * static_n, "load {load} N, static {static_n} N");
-        assert!(v["suspension_travel_m"].as_f64().unwrap().abs() < 0.2, "{v}");
+        assert!(
+            v["suspension_travel_m"].as_f64().unwrap().abs() < 0.2,
+            "{v}"
+        );
     }
     // On average the tire carries its static load (the road is rough: single samples swing).
     let mean_n = wheel
@@ -289,14 +294,7 @@ fn bad_live_flags_and_a_busy_port_are_one_line_errors() {
 fn ctrl_c_while_waiting_for_a_viewer_stops_cleanly() {
     let port = free_port();
     let addr = format!("127.0.0.1:{port}");
-    let child = ChildGuard::spawn(&[
-        "drive",
-        "--duration-s",
-        "4",
-        "--live",
-        &addr,
-        "--live-wait",
-    ]);
+    let child = ChildGuard::spawn(&["drive", "--duration-s", "4", "--live", &addr, "--live-wait"]);
     // Listening: a plain TCP connection succeeds (it is no viewer: it never subscribes).
     let started = Instant::now();
     while TcpStream::connect(("127.0.0.1", port)).is_err() {

@@ -271,7 +271,10 @@ fn shipped_layout_refers_to_real_topics_and_fields() {
         // Foxglove reads `foxglovePanelTitle`, Lichtblick `lichtblickPanelTitle`: both, equal.
         let title = cfg["foxglovePanelTitle"].as_str().unwrap_or_default();
         assert!(!title.is_empty(), "{id}: no foxglovePanelTitle");
-        assert_eq!(cfg["lichtblickPanelTitle"], title, "{id}: lichtblickPanelTitle");
+        assert_eq!(
+            cfg["lichtblickPanelTitle"], title,
+            "{id}: lichtblickPanelTitle"
+        );
         if id.starts_with("3D!") {
             assert_eq!(cfg["followTf"], ridesim_record::BODY_FRAME);
             assert_eq!(cfg["topics"]["/scene"]["visible"], true);

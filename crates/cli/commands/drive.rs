@@ -192,7 +192,7 @@ pub fn run(args: DriveArgs, cancel: &CancelToken) -> Result<()> {
     if let (Some(l), Some(o)) = (&live, &live_options) {
         let pace = match o.speed {
             LiveSpeed::Max => "as fast as it runs".to_string(),
-            LiveSpeed::Factor(f) if f == 1.0 => "in real time".to_string(),
+            LiveSpeed::Factor(1.0) => "in real time".to_string(),
             LiveSpeed::Factor(f) => format!("at {f}x real time"),
         };
         crate::out::status(format!(

@@ -202,7 +202,10 @@ impl LiveServer {
         self.subscriptions.load(Ordering::Relaxed)
     }
 
-    fn emit(channels: &[Arc<RawChannel>], log_time_ns: u64) -> impl FnMut(Topic, &[u8]) -> RecordResult<()> {
+    fn emit(
+        channels: &[Arc<RawChannel>],
+        log_time_ns: u64,
+    ) -> impl FnMut(Topic, &[u8]) -> RecordResult<()> {
         move |topic, data| {
             channels[topic.index()]
                 .log_with_meta(data, PartialMetadata::with_log_time(log_time_ns));
@@ -310,6 +313,9 @@ mod tests {
             right_y_m: -0.75,
         };
         let e = LiveServer::start(&addr, geometry, road).unwrap_err();
-        assert_eq!(e.to_string(), format!("cannot listen on {addr}: address in use"));
+        assert_eq!(
+            e.to_string(),
+            format!("cannot listen on {addr}: address in use")
+        );
     }
 }

@@ -109,7 +109,6 @@ pub struct RecordStats {
     pub message_end_time_ns: u64,
 }
 
-
 /// Writes one drive as an MCAP file: chunked (zstd), indexed, with schemas, channels and
 /// statistics repeated in the summary. Messages are JSON encoded into one reused buffer.
 ///

@@ -60,8 +60,8 @@ pub use drive::{
     Drive, DriveLength, DriveOutcome, DriveRoad, DriveSettings, NoObserver, Observers,
 };
 pub use error::{SimError, SimResult};
-pub use live::{LiveOptions, LiveSpeed, LiveView};
 pub use ladder::{ModelRung, builtin_models, find_model, select_models};
+pub use live::{LiveOptions, LiveSpeed, LiveView};
 pub use record::{McapRecording, RecordingOptions};
 pub use road_source::{ProfileRoad, RoadOverrides, RoadSource};
 pub use study::{Study, StudyCase, StudyOptions, StudyResult, StudyRoad};

@@ -240,7 +240,10 @@ mod tests {
 
     #[test]
     fn speeds_parse_or_name_the_flag_and_value() {
-        assert_eq!(LiveSpeed::parse("live_speed", "max").unwrap(), LiveSpeed::Max);
+        assert_eq!(
+            LiveSpeed::parse("live_speed", "max").unwrap(),
+            LiveSpeed::Max
+        );
         assert_eq!(
             LiveSpeed::parse("live_speed", "2.5").unwrap(),
             LiveSpeed::Factor(2.5)

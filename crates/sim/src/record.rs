@@ -189,7 +189,10 @@ impl StepFrames {
 }
 
 /// The car geometry and road surface drawn in `/scene` for `drive` over `profile`.
-pub(crate) fn scene_inputs(drive: &Drive, profile: &TwoTrackProfile) -> (VehicleGeometry, RoadSurface) {
+pub(crate) fn scene_inputs(
+    drive: &Drive,
+    profile: &TwoTrackProfile,
+) -> (VehicleGeometry, RoadSurface) {
     let model = &drive.model;
     let road = RoadSurface {
         dx_m: profile.dx_m,
@@ -396,7 +399,9 @@ impl McapRecording {
             self.file.recorder().write_pose(step.log_time_ns, pose)?;
         }
         if let Some((body, wheels)) = &step.signals {
-            self.file.recorder().write_signals(step.log_time_ns, body, wheels)?;
+            self.file
+                .recorder()
+                .write_signals(step.log_time_ns, body, wheels)?;
         }
         Ok(())
     }
