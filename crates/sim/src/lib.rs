@@ -42,6 +42,7 @@ pub mod envelope;
 mod error;
 pub mod html;
 pub mod ladder;
+pub mod live;
 pub mod modal;
 pub mod output;
 pub mod plot;
@@ -62,6 +63,7 @@ pub use drive::{
 };
 pub use error::{SimError, SimResult};
 pub use ladder::{ModelRung, builtin_models, find_model, select_models};
+pub use live::{LiveOptions, LiveSpeed, LiveView};
 pub use record::{McapRecording, RecordingOptions};
 pub use road_source::{ProfileRoad, RoadOverrides, RoadSource};
 pub use study::{Study, StudyCase, StudyOptions, StudyResult, StudyRoad};
