@@ -125,6 +125,15 @@ fn settings(integrator: &str, dt_s: f64, contact: &str, settle_s: f64) -> PyResu
     })
 }
 
+/// The model rung named `model` (a ladder rung or a rung JSON file).
+fn rung(model: &str) -> PyResult<ridesim_sim::ladder::ModelRung> {
+    select_models(&[model.to_string()])
+        .map_err(err)?
+        .into_iter()
+        .next()
+        .ok_or_else(|| err("no model selected"))
+}
+
 /// Natural frequencies, damping ratios and mode shapes of the paper's scenarios (all 12 by
 /// default) or of a vehicle file, with a model rung's tire damping.
 #[pyfunction]
@@ -143,11 +152,7 @@ fn modes<'py>(
         true,
     )
     .map_err(err)?;
-    let rung = select_models(&[model.to_string()])
-        .map_err(err)?
-        .into_iter()
-        .next()
-        .ok_or_else(|| err("no model selected"))?;
+    let rung = rung(model)?;
     let result = ridesim_sim::modal::analyse(&cases, rung.model_options()).map_err(err)?;
     to_py(py, &serde_json::to_value(&result).map_err(err)?)
 }
@@ -284,11 +289,7 @@ fn drive<'py>(
         ..RoadOverrides::default()
     };
     let source = road_source(road, road_class, &overrides)?;
-    let rung = select_models(&[model.to_string()])
-        .map_err(err)?
-        .into_iter()
-        .next()
-        .ok_or_else(|| err("no model selected"))?;
+    let rung = rung(model)?;
     let settings = settings(integrator, dt_s, contact, settle_s)?;
     let drive =
         Drive::with_model(case, source, speed_kmh, length, &settings, &rung).map_err(err)?;
@@ -397,11 +398,7 @@ fn frf<'py>(
         true,
     )
     .map_err(err)?;
-    let rung = select_models(&[model.to_string()])
-        .map_err(err)?
-        .into_iter()
-        .next()
-        .ok_or_else(|| err("no model selected"))?;
+    let rung = rung(model)?;
     let f_hz = ridesim_sim::spectra::log_grid(f_min_hz, f_max_hz, points).map_err(err)?;
     let out = PyList::empty(py);
     for c in &cases {

@@ -195,14 +195,8 @@ pub fn run(args: DriveArgs, cancel: &CancelToken) -> Result<()> {
     {
         output::check_output_folder(p)?;
     }
-    if let Some(p) = args.psd.as_deref().filter(|p| !crate::out::is_stdout(p))
-        && p.exists()
-        && !args.record.force
-    {
-        bail!(
-            "output file {} exists: give --force to replace it, or another path",
-            p.display()
-        );
+    if let Some(p) = args.psd.as_deref().filter(|p| !crate::out::is_stdout(p)) {
+        output::check_output_target(p, args.record.force)?;
     }
     let profile = drive.profile()?;
     // The live view first: a busy address fails before any file is started, and the wait for

@@ -218,6 +218,7 @@ pub fn run(args: ModesArgs) -> Result<()> {
             let inputs = super::common::input_files(args.vehicle.as_deref(), &tires, &[], &[]);
             super::common::check_outputs(&[path.as_path()], &inputs)?;
             ridesim_sim::output::check_output_folder(path)?;
+            ridesim_sim::output::check_output_target(path, args.force)?;
         }
     }
     let f_hz = match &args.frf {

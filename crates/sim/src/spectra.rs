@@ -107,6 +107,7 @@ pub fn drive_psd(
     }
     let expected = drive.response_psd(&f_hz);
     cols.push(("f_hz".into(), f_hz.clone()));
+    // Each simulated column, its spectral expectation beside it.
     for (i, (name, density)) in estimates.into_iter().enumerate() {
         let spectral = match &expected {
             Some(e) => match i {
@@ -118,12 +119,9 @@ pub fn drive_psd(
             },
             None => vec![f64::NAN; f_hz.len()],
         };
-        cols.push((format!("spectral_{name}"), spectral));
+        let spectral_name = format!("spectral_{name}");
         cols.push((name, density));
-    }
-    // Simulated column first, its spectral expectation beside it.
-    for pair in cols[1..].chunks_mut(2) {
-        pair.swap(0, 1);
+        cols.push((spectral_name, spectral));
     }
     Ok(cols)
 }
