@@ -158,7 +158,7 @@ pub struct EnvelopeTireSet {
 }
 
 /// One evaluation of the spectral solution.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct ScanPoint {
     /// Speed, km/h.
     pub speed_kmh: f64,
@@ -169,7 +169,7 @@ pub struct ScanPoint {
 }
 
 /// The time-domain confirmation at the speed of a cell.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Confirmation {
     /// Speed of the drives, km/h (the cell's speed; the minimum speed if none is safe).
     pub speed_kmh: f64,
@@ -203,7 +203,7 @@ pub struct Confirmation {
 }
 
 /// The envelope of one tire set on one road class.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct EnvelopeCell {
     /// Tire set label.
     pub tire_set: String,
@@ -521,6 +521,49 @@ pub fn envelope_with_progress(
     on_progress: Option<&(dyn Fn(usize, usize) + Sync)>,
 ) -> SimResult<Envelope> {
     let start = Instant::now();
+    let cells = envelope_cells(cases, classes, settings, options, None, cancel, on_progress)?;
+    Ok(assemble_envelope(
+        cases,
+        classes,
+        settings,
+        options,
+        cells,
+        start.elapsed().as_secs_f64(),
+        rayon::current_num_threads(),
+    ))
+}
+
+/// One cell of an envelope computed on its own ([`envelope_cells`]): its index in the
+/// envelope's cell order (tire-set major), the cell, and the time-domain steps of its
+/// confirmation drives.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ComputedCell {
+    /// Index of the cell: tire set index × classes + class index.
+    pub index: usize,
+    /// The cell.
+    pub cell: EnvelopeCell,
+    /// Time-domain steps integrated by its confirmation drives.
+    pub confirm_steps: u64,
+}
+
+/// The cells of [`envelope_with_progress`] at `only` (indices in tire-set-major order; `None`:
+/// every cell), by the same code: a cell's result does not depend on which other cells are
+/// computed with it, so cells computed apart (cluster shards) and put together by
+/// [`assemble_envelope`] give the envelope of one call bit for bit. Every cell's drives are
+/// still checked at both ends of the speed range before any work.
+///
+/// # Errors
+/// As [`envelope`]; an index out of range.
+pub fn envelope_cells(
+    cases: &[StudyCase],
+    classes: &[Iso8608Class],
+    settings: &DriveSettings,
+    options: &EnvelopeOptions,
+    only: Option<&[usize]>,
+    cancel: Option<&CancelToken>,
+    on_progress: Option<&(dyn Fn(usize, usize) + Sync)>,
+) -> SimResult<Vec<ComputedCell>> {
     options.check()?;
     if cases.is_empty() {
         return Err(SimError::invalid(
@@ -564,6 +607,19 @@ pub fn envelope_with_progress(
         j.drive(options.min_speed_kmh, None)?;
         j.drive(options.max_speed_kmh, None)?;
     }
+    let chosen: Vec<usize> = match only {
+        None => (0..jobs.len()).collect(),
+        Some(v) => {
+            if let Some(&i) = v.iter().find(|&&i| i >= jobs.len()) {
+                return Err(SimError::Inconsistent(format!(
+                    "envelope cell {i} is out of range (the envelope has {} cells)",
+                    jobs.len()
+                )));
+            }
+            v.to_vec()
+        }
+    };
+    let jobs: Vec<&CellJob> = chosen.iter().map(|&i| &jobs[i]).collect();
     let seeds = &options.confirm_seeds;
     let total = jobs.len() * (1 + seeds.len());
     let done = std::sync::atomic::AtomicUsize::new(0);
@@ -591,16 +647,13 @@ pub fn envelope_with_progress(
             r
         })
         .collect::<SimResult<_>>()?;
-    let mut spectral_evaluations = 0;
-    let mut confirm_steps = 0;
     let cells = jobs
         .iter()
         .zip(searches)
         .enumerate()
         .map(|(ci, (job, search))| {
-            spectral_evaluations += search.scan.len() + search.bisection.len();
             let runs = &runs[ci * seeds.len()..(ci + 1) * seeds.len()];
-            confirm_steps += runs.iter().map(|r| r.steps).sum::<u64>();
+            let confirm_steps = runs.iter().map(|r| r.steps).sum::<u64>();
             let n = runs.len() as f64;
             let per_seed: BTreeMap<Wheel, Vec<f64>> = Wheel::ALL
                 .iter()
@@ -647,7 +700,7 @@ pub fn envelope_with_progress(
                 evaluated_samples,
                 expected_samples_at_threshold: options.threshold * evaluated_samples as f64,
             };
-            EnvelopeCell {
+            let cell = EnvelopeCell {
                 tire_set: job.case.label.clone(),
                 class: job.class,
                 speed_kmh: search.speed_kmh,
@@ -660,12 +713,38 @@ pub fn envelope_with_progress(
                 scan: search.scan,
                 bisection: search.bisection,
                 confirmation,
+            };
+            ComputedCell {
+                index: chosen[ci],
+                cell,
+                confirm_steps,
             }
         })
         .collect();
+    Ok(cells)
+}
+
+/// The envelope from its cells ([`envelope_cells`], every cell once, in any order), with the
+/// wall time and threads to report.
+pub fn assemble_envelope(
+    cases: &[StudyCase],
+    classes: &[Iso8608Class],
+    settings: &DriveSettings,
+    options: &EnvelopeOptions,
+    mut cells: Vec<ComputedCell>,
+    elapsed_s: f64,
+    threads: usize,
+) -> Envelope {
+    cells.sort_by_key(|c| c.index);
+    let spectral_evaluations = cells
+        .iter()
+        .map(|c| c.cell.scan.len() + c.cell.bisection.len())
+        .sum();
+    let confirm_steps = cells.iter().map(|c| c.confirm_steps).sum();
+    let cells = cells.into_iter().map(|c| c.cell).collect();
     #[allow(clippy::clone_on_copy)]
     let settings = settings.clone();
-    Ok(Envelope {
+    Envelope {
         options: options.clone(),
         settings,
         tire_sets: cases
@@ -682,9 +761,9 @@ pub fn envelope_with_progress(
         cells,
         spectral_evaluations,
         confirm_steps,
-        elapsed_s: start.elapsed().as_secs_f64(),
-        threads: rayon::current_num_threads(),
-    })
+        elapsed_s,
+        threads,
+    }
 }
 
 /// The envelope as a line chart: safe speed against the road class (x ticks A, B, ... in the

@@ -11,6 +11,8 @@
 //!   [`CancelToken`], with its frequency-domain expectation ([`Drive::spectral`]);
 //! - [`Study`]: the tire-set sweep with common random numbers, its statistics ([`stats`]) and
 //!   its report ([`report`]);
+//! - [`shard`]: a study split into cluster shards ([`Study::shard_plan`], [`ShardFile`]) and
+//!   their merge into the single-process report;
 //! - [`modal`]: the paper's modal analysis per case, and the plots ([`plot`]).
 //!
 //! A drive in a few lines (the paper's scenario 1 on an ISO 8608 class C road at 80 km/h):
@@ -51,6 +53,7 @@ pub mod report;
 pub mod road_events;
 pub mod road_source;
 pub mod robustness;
+pub mod shard;
 pub mod spectra;
 pub mod stats;
 pub mod study;
@@ -66,5 +69,6 @@ pub use ladder::{ModelRung, builtin_models, find_model, select_models};
 pub use live::{LiveOptions, LiveSpeed, LiveView};
 pub use record::{McapRecording, RecordingOptions};
 pub use road_source::{ProfileRoad, RoadOverrides, RoadSource};
-pub use study::{Study, StudyCase, StudyOptions, StudyResult, StudyRoad};
+pub use shard::{ShardFile, ShardPlan, StudySpec};
+pub use study::{Study, StudyCase, StudyOptions, StudyPart, StudyResult, StudyRoad};
 pub use timeseries::{SeriesCollector, TimeseriesWriter};

@@ -25,6 +25,9 @@ pub struct ReportOptions {
     /// The exact command line that ran the study (shell-quoted, see [`shell_join`]), if known;
     /// the library cannot know its caller's argv.
     pub command_line: Option<String>,
+    /// The report was merged from this many cluster shards ([`crate::shard::merge`]): the wall
+    /// time and threads it states are the sums over the shards, and it says so.
+    pub merged_shards: Option<usize>,
 }
 
 /// The ridesim version the report names: the package version, plus the git commit when the
@@ -918,7 +921,7 @@ pub fn report_md_with(
     let _ = writeln!(
         s,
         "{} runs: {} model forms × {} tire sets × {} roads × {} speeds × {} seeds, {:.0} m per run, {} dt = {} s, {} contact. \
-         Wall time {:.1} s on {} thread(s).\n",
+         Wall time {:.1} s on {} thread(s){}.\n",
         sweep.runs.len(),
         study.models.len(),
         cases.len(),
@@ -930,7 +933,10 @@ pub fn report_md_with(
         study.settings.dt_s,
         study.settings.contact.name(),
         sweep.elapsed_s,
-        sweep.threads
+        sweep.threads,
+        options.merged_shards.map_or(String::new(), |n| format!(
+            ", summed over the {n} shards it was merged from"
+        ))
     );
     let _ = writeln!(
         s,

@@ -15,7 +15,7 @@ use rayon::prelude::*;
 use ridesim_model::Wheel;
 use ridesim_road::{Iso8608Class, RoadSpec, TwoTrackProfile};
 use ridesim_solver::DriveSummary;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -315,9 +315,18 @@ impl Study {
         &self,
         cancel: Option<&CancelToken>,
     ) -> SimResult<Option<crate::envelope::Envelope>> {
+        let Some((classes, options)) = self.envelope_setup() else {
+            return Ok(None);
+        };
+        crate::envelope::envelope(&self.cases, &classes, &self.settings, &options, cancel).map(Some)
+    }
+
+    /// The classes and options of [`Study::envelope`] (`None` without class roads): the
+    /// envelope has `cases × classes` cells, tire-set major.
+    pub fn envelope_setup(&self) -> Option<(Vec<Iso8608Class>, crate::envelope::EnvelopeOptions)> {
         let classes = self.class_roads();
         if classes.is_empty() {
-            return Ok(None);
+            return None;
         }
         let defaults = crate::envelope::EnvelopeOptions::default();
         // Confirmation drives as long as the study's, but long enough to evaluate at the
@@ -335,7 +344,31 @@ impl Study {
             grid_step_kmh: 20.0,
             ..defaults
         };
-        crate::envelope::envelope(&self.cases, &classes, &self.settings, &options, cancel).map(Some)
+        Some((classes, options))
+    }
+
+    /// The cells of [`Study::envelope`] at `only` (cell indices, tire-set major), computed by
+    /// the same code ([`crate::envelope::envelope_cells`]); empty without class roads.
+    ///
+    /// # Errors
+    /// As [`Study::envelope`]; an index out of range.
+    pub fn envelope_cells(
+        &self,
+        only: &[usize],
+        cancel: Option<&CancelToken>,
+    ) -> SimResult<Vec<crate::envelope::ComputedCell>> {
+        let Some((classes, options)) = self.envelope_setup() else {
+            return Ok(Vec::new());
+        };
+        crate::envelope::envelope_cells(
+            &self.cases,
+            &classes,
+            &self.settings,
+            &options,
+            Some(only),
+            cancel,
+            None,
+        )
     }
 
     /// The rung a report headlines: [`HEADLINE_MODEL`] if the study has it, else the first.
@@ -356,10 +389,46 @@ impl Study {
     /// As [`Study::check`] and [`Drive::new`]; a failed run; [`SimError::Cancelled`] when
     /// `options.cancel` is cancelled.
     pub fn run(&self, options: &StudyOptions) -> SimResult<StudyResult> {
+        let part = self.run_part(None, options)?;
+        let runs: Vec<RunRow> = part.runs.into_iter().map(|(_, r)| r).collect();
+        let aggregates = aggregate(&runs);
+        Ok(StudyResult {
+            runs,
+            aggregates,
+            elapsed_s: part.elapsed_s,
+            threads: part.threads,
+        })
+    }
+
+    /// Runs only the runs at `indices` (positions in [`Study::slots`], e.g. one shard of
+    /// [`crate::shard::ShardPlan`]) by the very code of [`Study::run`]: each road realisation is
+    /// the one the whole study generates for it (from the first run of its group in the whole
+    /// sweep), so every row is bit for bit the row of the whole run. Rows come back in index
+    /// order with their index.
+    ///
+    /// # Errors
+    /// As [`Study::run`]; an index ≥ [`Study::run_count`] or given twice.
+    pub fn run_subset(&self, indices: &[usize], options: &StudyOptions) -> SimResult<StudyPart> {
+        let n = self.run_count();
+        let mut seen = vec![false; n];
+        for &i in indices {
+            if i >= n || std::mem::replace(&mut seen[i], true) {
+                return Err(SimError::Inconsistent(format!(
+                    "run index {i} is out of range (the study has {n} runs) or given twice"
+                )));
+            }
+        }
+        self.run_part(Some(&seen), options)
+    }
+
+    /// The one code path of [`Study::run`] and [`Study::run_subset`]: the runs `selected` (all
+    /// for `None`).
+    fn run_part(&self, selected: Option<&[bool]>, options: &StudyOptions) -> SimResult<StudyPart> {
         let start = Instant::now();
         self.check()?;
         let cancelled = || options.cancel.is_some_and(CancelToken::is_cancelled);
         let slots = self.slots();
+        let wanted = |i: usize| selected.is_none_or(|s| s[i]);
         // One template per (model, case, road, speed): resolved with the first seed (the seed
         // does not change what is valid) and its spectral expectation (independent of the seed).
         let mut template_of = Vec::with_capacity(slots.len());
@@ -373,18 +442,26 @@ impl Study {
             }
             template_of.push(templates.len() - 1);
         }
-        let resolve = |&i: &usize| -> SimResult<(Option<DriveSummary>, Option<RoadSpec>)> {
+        // Every template is resolved (its road keys the groups); the spectral expectation only
+        // where a selected run needs it.
+        let mut needed = vec![selected.is_none(); templates.len()];
+        for (i, &t) in template_of.iter().enumerate() {
+            needed[t] |= wanted(i);
+        }
+        let resolve = |(t, &i): (usize, &usize)| -> SimResult<(Option<DriveSummary>, Option<RoadSpec>)> {
             if cancelled() {
                 return Err(SimError::Cancelled);
             }
             let d = self.drive(&slots[i])?;
-            Ok((d.spectral(), d.road.spec().cloned()))
+            let spectral = if needed[t] { d.spectral() } else { None };
+            Ok((spectral, d.road.spec().cloned()))
         };
         let resolved: Vec<(Option<DriveSummary>, Option<RoadSpec>)> = if options.serial {
-            templates.iter().map(resolve).collect::<SimResult<_>>()?
+            templates.iter().enumerate().map(resolve).collect::<SimResult<_>>()?
         } else {
             templates
                 .par_iter()
+                .enumerate()
                 .map(resolve)
                 .collect::<SimResult<_>>()?
         };
@@ -409,8 +486,15 @@ impl Study {
             });
             groups[g].push(i);
         }
+        // The runs to do, by group; the road of a group is made from its first run in the whole
+        // sweep (a shard that lacks that run still drives the same road).
+        let groups: Vec<(usize, Vec<usize>)> = groups
+            .into_iter()
+            .map(|g| (g[0], g.into_iter().filter(|&i| wanted(i)).collect::<Vec<_>>()))
+            .filter(|(_, g)| !g.is_empty())
+            .collect();
         let done = std::sync::atomic::AtomicUsize::new(0);
-        let total = slots.len();
+        let total = groups.iter().map(|(_, g)| g.len()).sum();
         let run_one = |i: usize, profile: &TwoTrackProfile, digest: &str| -> SimResult<RunRow> {
             if cancelled() {
                 return Err(SimError::Cancelled);
@@ -457,11 +541,11 @@ impl Study {
                 events: outcome.events,
             })
         };
-        let run_group = |g: &Vec<usize>| -> SimResult<Vec<(usize, RunRow)>> {
+        let run_group = |(first, g): &(usize, Vec<usize>)| -> SimResult<Vec<(usize, RunRow)>> {
             if cancelled() {
                 return Err(SimError::Cancelled);
             }
-            let profile = self.drive(&slots[g[0]])?.profile()?;
+            let profile = self.drive(&slots[*first])?.profile()?;
             let digest = fnv1a(&profile);
             if options.serial {
                 g.iter()
@@ -485,15 +569,23 @@ impl Study {
         };
         let mut indexed: Vec<(usize, RunRow)> = per_group.into_iter().flatten().collect();
         indexed.sort_by_key(|(i, _)| *i);
-        let runs: Vec<RunRow> = indexed.into_iter().map(|(_, r)| r).collect();
-        let aggregates = aggregate(&runs);
-        Ok(StudyResult {
-            runs,
-            aggregates,
+        Ok(StudyPart {
+            runs: indexed,
             elapsed_s: start.elapsed().as_secs_f64(),
             threads,
         })
     }
+}
+
+/// Some runs of a study ([`Study::run_subset`]): each with its index in [`Study::slots`].
+#[derive(Clone, Debug)]
+pub struct StudyPart {
+    /// (index, row), in index order.
+    pub runs: Vec<(usize, RunRow)>,
+    /// Wall-clock time, s.
+    pub elapsed_s: f64,
+    /// Threads used.
+    pub threads: usize,
 }
 
 /// The indices of one run of a study.
@@ -542,7 +634,7 @@ pub struct StudyRun {
 }
 
 /// One run's result row.
-#[derive(Serialize, Clone, Debug)]
+#[derive(Serialize, Deserialize, Clone, Debug)]
 pub struct RunRow {
     /// Model form (ladder rung) name.
     pub model: String,
@@ -571,7 +663,7 @@ pub struct RunRow {
     /// Validity flags ([`run_flags`]): empty when the run is inside what the model represents.
     pub flags: Vec<String>,
     /// The metrics of each road event of the road (empty on a road without events).
-    #[serde(skip_serializing_if = "Vec::is_empty")]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub events: Vec<crate::road_events::EventReport>,
 }
 

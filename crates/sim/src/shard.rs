@@ -1,0 +1,962 @@
+//! Cluster shards of a study and their merge: `ridesim compare --shard K/N` and
+//! `ridesim compare merge` as library calls.
+//!
+//! - [`Study::shard_plan`] splits the runs of a study (in [`Study::slots`] order) and the cells
+//!   of its safe-speed envelope into N deterministic, balanced slices: every item has a cost in
+//!   simulated steps ([`run_cost_steps`], [`cell_cost_steps`]) and the items go, longest first
+//!   (ties by kind, then index), onto the least loaded shard (ties to the lowest shard).
+//! - [`run_shard`] runs one slice with [`Study::run_subset`] and [`Study::envelope_cells`]
+//!   (the code of the whole run: every row and every cell is bit for bit the one of a single
+//!   process) and returns a [`ShardFile`]: the study's settings ([`StudySpec`], enough to rebuild
+//!   the study without its input files) with their digest, the ridesim version, the command
+//!   line, N and K, and each run and cell with its index.
+//! - [`merge`] checks that shard files belong to one sweep (format, version, settings digest,
+//!   N, road digests, every run and cell exactly once; each error names the shard file and the
+//!   run) and rebuilds the [`Study`], its [`StudyResult`] and its [`Envelope`] for
+//!   [`crate::report::write_report_with`], doing no simulation.
+//!
+//! Floats round-trip exactly: serde_json writes the shortest representation that parses back
+//! to the same `f64`, and this crate enables its `float_roundtrip` parser.
+
+use crate::CancelToken;
+use crate::case::Case;
+use crate::drive::DriveSettings;
+use crate::envelope::{ComputedCell, Envelope, assemble_envelope};
+use crate::error::{SimError, SimResult};
+use crate::ladder::ModelRung;
+use crate::road_source::RoadSource;
+use crate::study::{
+    RunRow, Study, StudyCase, StudyOptions, StudyResult, StudyRoad, StudySlot, aggregate, fnv1a,
+};
+use ridesim_model::VehicleParams;
+use ridesim_road::{RoadSpec, TwoTrackProfile};
+use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
+use std::path::Path;
+use std::time::Instant;
+
+/// The `format` tag of a shard file.
+pub const SHARD_FORMAT: &str = "ridesim-shard";
+/// The version of the shard file format this build reads and writes.
+pub const SHARD_FORMAT_VERSION: u32 = 1;
+
+/// A tire set of a [`StudySpec`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CaseSpec {
+    /// Label (S1..S12, C1..).
+    pub label: String,
+    /// Paper scenario number (null for custom sets).
+    pub scenario: Option<usize>,
+    /// Case description.
+    pub name: String,
+    /// The vehicle with its tires fitted.
+    pub vehicle: VehicleParams,
+}
+
+/// A road of a [`StudySpec`]: a generator spec, or a whole profile (so that a merge needs no
+/// road file).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum RoadEntry {
+    /// An ISO 8608 generator.
+    Generator {
+        /// Label, unique within the study.
+        label: String,
+        /// The spec.
+        spec: RoadSpec,
+        /// Whether the spec's length is the road's (a road file) or the drive's (a class).
+        fixed_length: bool,
+    },
+    /// A profile that exists (CSV, OpenCRG).
+    Profile {
+        /// Label, unique within the study.
+        label: String,
+        /// Where it came from (the file path as given).
+        origin: String,
+        /// FNV-1a digest of the profile ([`fnv1a`]).
+        digest: String,
+        /// Sample spacing, m.
+        dx_m: f64,
+        /// Left wheel-path heights, m.
+        left_m: Vec<f64>,
+        /// Right wheel-path heights, m.
+        right_m: Vec<f64>,
+    },
+}
+
+/// Everything that defines a [`Study`], as plain serialisable data: Study → StudySpec → JSON →
+/// StudySpec → Study gives the same study.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StudySpec {
+    /// The model forms.
+    pub models: Vec<ModelRung>,
+    /// The tire sets.
+    pub cases: Vec<CaseSpec>,
+    /// The roads.
+    pub roads: Vec<RoadEntry>,
+    /// Speeds, km/h.
+    pub speeds_kmh: Vec<f64>,
+    /// Road realisation seeds.
+    pub seeds: Vec<u64>,
+    /// Drive length on a road of free length, m.
+    pub length_m: f64,
+    /// Solver settings.
+    pub settings: DriveSettings,
+}
+
+impl StudySpec {
+    /// The spec of `study`.
+    pub fn of(study: &Study) -> StudySpec {
+        StudySpec {
+            models: study.models.clone(),
+            cases: study
+                .cases
+                .iter()
+                .map(|c| CaseSpec {
+                    label: c.label.clone(),
+                    scenario: c.case.scenario,
+                    name: c.case.name.clone(),
+                    vehicle: c.case.vehicle.clone(),
+                })
+                .collect(),
+            roads: study
+                .roads
+                .iter()
+                .map(|r| match &r.source {
+                    RoadSource::Generator { spec, fixed_length } => RoadEntry::Generator {
+                        label: r.label.clone(),
+                        spec: spec.clone(),
+                        fixed_length: *fixed_length,
+                    },
+                    RoadSource::Profile(p) => RoadEntry::Profile {
+                        label: r.label.clone(),
+                        origin: p.origin.clone(),
+                        digest: fnv1a(&p.profile),
+                        dx_m: p.profile.dx_m,
+                        left_m: p.profile.left_m.clone(),
+                        right_m: p.profile.right_m.clone(),
+                    },
+                })
+                .collect(),
+            speeds_kmh: study.speeds_kmh.clone(),
+            seeds: study.seeds.clone(),
+            length_m: study.length_m,
+            #[allow(clippy::clone_on_copy)]
+            settings: study.settings.clone(),
+        }
+    }
+
+    /// The study this spec describes (checked with [`Study::check`]).
+    ///
+    /// # Errors
+    /// An invalid profile, a profile whose digest is not the one recorded, an invalid study.
+    pub fn to_study(&self) -> SimResult<Study> {
+        let roads = self
+            .roads
+            .iter()
+            .map(|r| match r {
+                RoadEntry::Generator {
+                    label,
+                    spec,
+                    fixed_length,
+                } => Ok(StudyRoad {
+                    label: label.clone(),
+                    source: RoadSource::Generator {
+                        spec: spec.clone(),
+                        fixed_length: *fixed_length,
+                    },
+                }),
+                RoadEntry::Profile {
+                    label,
+                    origin,
+                    digest,
+                    dx_m,
+                    left_m,
+                    right_m,
+                } => {
+                    let p = TwoTrackProfile::new(*dx_m, left_m.clone(), right_m.clone())?;
+                    let got = fnv1a(&p);
+                    if got != *digest {
+                        return Err(SimError::Inconsistent(format!(
+                            "road `{label}` ({origin}): its profile has digest {got}, not the {digest} recorded with it"
+                        )));
+                    }
+                    Ok(StudyRoad {
+                        label: label.clone(),
+                        source: RoadSource::profile(p, origin.clone()),
+                    })
+                }
+            })
+            .collect::<SimResult<Vec<_>>>()?;
+        let study = Study {
+            models: self.models.clone(),
+            cases: self
+                .cases
+                .iter()
+                .map(|c| StudyCase {
+                    label: c.label.clone(),
+                    case: Case {
+                        scenario: c.scenario,
+                        name: c.name.clone(),
+                        vehicle: c.vehicle.clone(),
+                    },
+                })
+                .collect(),
+            roads,
+            speeds_kmh: self.speeds_kmh.clone(),
+            seeds: self.seeds.clone(),
+            length_m: self.length_m,
+            #[allow(clippy::clone_on_copy)]
+            settings: self.settings.clone(),
+        };
+        study.check()?;
+        Ok(study)
+    }
+
+    /// The digest of the spec: FNV-1a (64 bit) of its compact JSON, as 16 hex digits.
+    pub fn digest(&self) -> String {
+        let bytes = serde_json::to_vec(self).unwrap_or_default();
+        let mut h: u64 = 0xcbf29ce484222325;
+        for b in bytes {
+            h ^= u64::from(b);
+            h = h.wrapping_mul(0x100000001b3);
+        }
+        format!("{h:016x}")
+    }
+}
+
+/// The estimated cost of one run: the steps it integrates ([`crate::Drive::steps`]).
+///
+/// # Errors
+/// As [`Study::drive`].
+pub fn run_cost_steps(study: &Study, slot: &StudySlot) -> SimResult<u64> {
+    Ok(study.drive(slot)?.steps.max(1))
+}
+
+/// The estimated cost of one envelope cell: its confirmation drives (one per seed) at the
+/// middle of the speed range searched, in steps (the speed found is not known beforehand; the
+/// spectral search itself costs next to nothing). 0 without an envelope.
+pub fn cell_cost_steps(study: &Study) -> u64 {
+    let Some((_, o)) = study.envelope_setup() else {
+        return 0;
+    };
+    let v_m_per_s = 0.5 * (o.min_speed_kmh + o.max_speed_kmh) / 3.6;
+    let steps = (o.confirm_length_m / v_m_per_s / study.settings.dt_s).ceil();
+    (steps.max(1.0) as u64).saturating_mul(o.confirm_seeds.len() as u64)
+}
+
+/// The split of a study into shards ([`Study::shard_plan`]).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ShardPlan {
+    /// Number of shards N.
+    pub count: usize,
+    /// The run indices ([`Study::slots`] order) of each shard, ascending.
+    pub runs: Vec<Vec<usize>>,
+    /// The envelope cell indices (tire-set major) of each shard, ascending.
+    pub cells: Vec<Vec<usize>>,
+    /// The estimated cost of each shard, steps.
+    pub load_steps: Vec<u64>,
+}
+
+impl ShardPlan {
+    /// Largest shard cost over the mean shard cost (1 = perfect balance).
+    pub fn imbalance(&self) -> f64 {
+        let total: u64 = self.load_steps.iter().sum();
+        let max = self.load_steps.iter().copied().max().unwrap_or(0);
+        if total == 0 {
+            1.0
+        } else {
+            max as f64 / (total as f64 / self.count as f64)
+        }
+    }
+}
+
+impl Study {
+    /// Splits the study's runs and envelope cells into `n` shards: longest first onto the
+    /// least loaded shard (costs from [`run_cost_steps`] and [`cell_cost_steps`]; ties by
+    /// runs before cells, then index; the least loaded shard of equals is the lowest). The plan
+    /// depends on the study only, so every shard of a cluster job computes the same plan.
+    ///
+    /// # Errors
+    /// `n` = 0; as [`Study::check`] and [`Study::drive`].
+    pub fn shard_plan(&self, n: usize) -> SimResult<ShardPlan> {
+        if n == 0 {
+            return Err(SimError::invalid("shard", "count N must be at least 1"));
+        }
+        self.check()?;
+        let slots = self.slots();
+        // The cost depends on (model, case, road, speed) only: one drive per template.
+        let mut costs = Vec::with_capacity(slots.len());
+        let mut last: Option<((usize, usize, usize, usize), u64)> = None;
+        for s in &slots {
+            let key = (s.model, s.case, s.road, s.speed);
+            let c = match last {
+                Some((k, c)) if k == key => c,
+                _ => run_cost_steps(self, s)?,
+            };
+            last = Some((key, c));
+            costs.push(c);
+        }
+        let cells = self.envelope_setup().map_or(0, |(c, _)| c.len() * self.cases.len());
+        let cell_cost = cell_cost_steps(self);
+        // (cost, kind: 0 run / 1 cell, index)
+        let mut items: Vec<(u64, u8, usize)> = costs
+            .iter()
+            .enumerate()
+            .map(|(i, &c)| (c, 0, i))
+            .chain((0..cells).map(|i| (cell_cost, 1, i)))
+            .collect();
+        items.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
+        let mut plan = ShardPlan {
+            count: n,
+            runs: vec![Vec::new(); n],
+            cells: vec![Vec::new(); n],
+            load_steps: vec![0; n],
+        };
+        for (cost, kind, i) in items {
+            let k = (0..n)
+                .min_by_key(|&k| (plan.load_steps[k], k))
+                .expect("n ≥ 1");
+            plan.load_steps[k] += cost;
+            if kind == 0 {
+                plan.runs[k].push(i);
+            } else {
+                plan.cells[k].push(i);
+            }
+        }
+        for k in 0..n {
+            plan.runs[k].sort_unstable();
+            plan.cells[k].sort_unstable();
+        }
+        Ok(plan)
+    }
+}
+
+/// Parses a shard argument `K/N` (0 ≤ K < N).
+///
+/// # Errors
+/// Anything else, saying what is expected.
+pub fn parse_shard(text: &str) -> SimResult<(usize, usize)> {
+    let bad = || {
+        SimError::invalid(
+            "shard",
+            format!(
+                "expects K/N (shard K of N, 0-based: 0 ≤ K < N, e.g. 0/4) or auto, got `{text}`"
+            ),
+        )
+    };
+    let (k, n) = text.trim().split_once('/').ok_or_else(bad)?;
+    let k: usize = k.trim().parse().map_err(|_| bad())?;
+    let n: usize = n.trim().parse().map_err(|_| bad())?;
+    check_shard(k, n, text)
+}
+
+fn check_shard(k: usize, n: usize, given: &str) -> SimResult<(usize, usize)> {
+    if n == 0 {
+        return Err(SimError::invalid(
+            "shard",
+            format!("`{given}`: the shard count N must be at least 1"),
+        ));
+    }
+    if k >= n {
+        return Err(SimError::invalid(
+            "shard",
+            format!(
+                "`{given}`: shard K = {k} is not below N = {n} (shards are numbered 0..={})",
+                n - 1
+            ),
+        ));
+    }
+    Ok((k, n))
+}
+
+/// Shard K and count N from a scheduler's environment (`--shard auto`), read through `var`:
+/// a Slurm job array (`SLURM_ARRAY_TASK_ID`, `SLURM_ARRAY_TASK_COUNT`; the ids must be exactly
+/// 0..N-1: `SLURM_ARRAY_TASK_MIN` 0 if set, `SLURM_ARRAY_TASK_STEP` 1 if set,
+/// `SLURM_ARRAY_TASK_MAX` N-1 if set), else a Kubernetes Indexed Job (`JOB_COMPLETION_INDEX`,
+/// with the count in `RIDESIM_SHARD_COUNT` set by the Job spec).
+///
+/// # Errors
+/// Neither present, one of a pair missing, a value not a whole number, ids that are not
+/// 0..N-1.
+pub fn shard_from_env(var: impl Fn(&str) -> Option<String>) -> SimResult<(usize, usize)> {
+    let num = |name: &str| -> SimResult<Option<usize>> {
+        match var(name) {
+            None => Ok(None),
+            Some(v) => v.trim().parse().map(Some).map_err(|_| {
+                SimError::invalid(
+                    "shard",
+                    format!("auto: {name}={v:?} is not a whole number"),
+                )
+            }),
+        }
+    };
+    let (id, count) = (num("SLURM_ARRAY_TASK_ID")?, num("SLURM_ARRAY_TASK_COUNT")?);
+    if id.is_some() || count.is_some() {
+        let (Some(id), Some(count)) = (id, count) else {
+            return Err(SimError::invalid(
+                "shard",
+                "auto: a Slurm job array sets both SLURM_ARRAY_TASK_ID and SLURM_ARRAY_TASK_COUNT; only one is set",
+            ));
+        };
+        let min = num("SLURM_ARRAY_TASK_MIN")?;
+        let step = num("SLURM_ARRAY_TASK_STEP")?;
+        let max = num("SLURM_ARRAY_TASK_MAX")?;
+        if min.is_some_and(|m| m != 0)
+            || step.is_some_and(|s| s != 1)
+            || max.is_some_and(|m| count == 0 || m != count - 1)
+        {
+            return Err(SimError::invalid(
+                "shard",
+                format!(
+                    "auto: the Slurm array ids are not exactly 0..{} (SLURM_ARRAY_TASK_MIN={}, SLURM_ARRAY_TASK_MAX={}, SLURM_ARRAY_TASK_STEP={}): submit with --array=0-{} and no step",
+                    count.saturating_sub(1),
+                    show(min),
+                    show(max),
+                    show(step),
+                    count.saturating_sub(1)
+                ),
+            ));
+        }
+        return check_shard(
+            id,
+            count,
+            &format!("auto: SLURM_ARRAY_TASK_ID={id}, SLURM_ARRAY_TASK_COUNT={count}"),
+        );
+    }
+    match (num("JOB_COMPLETION_INDEX")?, num("RIDESIM_SHARD_COUNT")?) {
+        (Some(k), Some(n)) => check_shard(
+            k,
+            n,
+            &format!("auto: JOB_COMPLETION_INDEX={k}, RIDESIM_SHARD_COUNT={n}"),
+        ),
+        (Some(_), None) => Err(SimError::invalid(
+            "shard",
+            "auto: JOB_COMPLETION_INDEX is set but RIDESIM_SHARD_COUNT is not: set it to the Job's completions in the Job spec",
+        )),
+        (None, Some(_)) => Err(SimError::invalid(
+            "shard",
+            "auto: RIDESIM_SHARD_COUNT is set but JOB_COMPLETION_INDEX is not (not in a Kubernetes Indexed Job?)",
+        )),
+        (None, None) => Err(SimError::invalid(
+            "shard",
+            "auto: no scheduler array index found: set SLURM_ARRAY_TASK_ID and SLURM_ARRAY_TASK_COUNT (Slurm job array) or JOB_COMPLETION_INDEX and RIDESIM_SHARD_COUNT (Kubernetes Indexed Job)",
+        )),
+    }
+}
+
+fn show(v: Option<usize>) -> String {
+    v.map_or("unset".into(), |v| v.to_string())
+}
+
+/// `args` without the `flag` option and its value (`--shard 0/4` and `--shard=0/4`).
+pub fn without_option(args: &[String], flag: &str) -> Vec<String> {
+    let eq = format!("{flag}=");
+    let mut out = Vec::with_capacity(args.len());
+    let mut skip = false;
+    for a in args {
+        if skip {
+            skip = false;
+        } else if a == flag {
+            skip = true;
+        } else if !a.starts_with(&eq) {
+            out.push(a.clone());
+        }
+    }
+    out
+}
+
+/// `args` with the value of `flag` replaced by `value` (`--out X` or `--out=X`), or `flag value`
+/// appended when absent.
+pub fn with_option(args: &[String], flag: &str, value: &str) -> Vec<String> {
+    let mut out = without_option(args, flag);
+    out.push(flag.to_string());
+    out.push(value.to_string());
+    out
+}
+
+/// One run in a shard file.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ShardRun {
+    /// Index of the run in [`Study::slots`] order.
+    pub index: usize,
+    /// Its row.
+    pub row: RunRow,
+}
+
+/// A shard file: one slice of a study and everything a merge needs.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ShardFile {
+    /// Always [`SHARD_FORMAT`].
+    pub format: String,
+    /// [`SHARD_FORMAT_VERSION`].
+    pub format_version: u32,
+    /// The ridesim version that wrote it ([`crate::report::version`]).
+    pub ridesim_version: String,
+    /// [`StudySpec::digest`] of `settings`.
+    pub settings_digest: String,
+    /// The whole sweep's settings.
+    pub settings: StudySpec,
+    /// The command line of the shard without its `--shard` argument (shell-quoted).
+    pub command_line: String,
+    /// The same as a list of arguments.
+    pub args: Vec<String>,
+    /// Number of shards N.
+    pub shard_count: usize,
+    /// This shard K (0-based).
+    pub shard_index: usize,
+    /// Runs of the whole sweep.
+    pub total_runs: usize,
+    /// Envelope cells of the whole sweep.
+    pub total_cells: usize,
+    /// Wall time of this shard's runs, s.
+    pub elapsed_s: f64,
+    /// Threads of this shard.
+    pub threads: usize,
+    /// Wall time of this shard's envelope cells, s.
+    pub envelope_elapsed_s: f64,
+    /// This shard's runs.
+    pub runs: Vec<ShardRun>,
+    /// This shard's envelope cells.
+    pub envelope_cells: Vec<ComputedCell>,
+}
+
+/// Runs shard `k` of `plan` (from [`Study::shard_plan`]): its runs ([`Study::run_subset`])
+/// then its envelope cells. `args` is the command line that ran it (the `--shard` option is
+/// removed here).
+///
+/// # Errors
+/// As [`Study::run_subset`] and [`Study::envelope_cells`]; `k` ≥ the plan's count.
+pub fn run_shard(
+    study: &Study,
+    plan: &ShardPlan,
+    k: usize,
+    args: &[String],
+    options: &StudyOptions,
+) -> SimResult<ShardFile> {
+    if k >= plan.count {
+        return Err(SimError::invalid(
+            "shard",
+            format!("K = {k} is not below N = {}", plan.count),
+        ));
+    }
+    let part = study.run_subset(&plan.runs[k], options)?;
+    let start = Instant::now();
+    let cells = study.envelope_cells(&plan.cells[k], options.cancel)?;
+    let envelope_elapsed_s = start.elapsed().as_secs_f64();
+    let settings = StudySpec::of(study);
+    let args = without_option(args, "--shard");
+    Ok(ShardFile {
+        format: SHARD_FORMAT.into(),
+        format_version: SHARD_FORMAT_VERSION,
+        ridesim_version: crate::report::version(),
+        settings_digest: settings.digest(),
+        settings,
+        command_line: crate::report::shell_join(&args),
+        args,
+        shard_count: plan.count,
+        shard_index: k,
+        total_runs: study.run_count(),
+        total_cells: study
+            .envelope_setup()
+            .map_or(0, |(c, _)| c.len() * study.cases.len()),
+        elapsed_s: part.elapsed_s,
+        threads: part.threads,
+        envelope_elapsed_s,
+        runs: part
+            .runs
+            .into_iter()
+            .map(|(index, row)| ShardRun { index, row })
+            .collect(),
+        envelope_cells: cells,
+    })
+}
+
+impl ShardFile {
+    /// The file's JSON (pretty; floats in shortest round-trip form).
+    ///
+    /// # Errors
+    /// Only if serialisation fails (a non-finite float).
+    pub fn to_json(&self) -> SimResult<Vec<u8>> {
+        let mut v = serde_json::to_vec_pretty(self).map_err(|e| SimError::Format {
+            what: "shard file".into(),
+            message: e.to_string(),
+        })?;
+        v.push(b'\n');
+        Ok(v)
+    }
+
+    /// Parses a shard file's text, checking its format tag and version first; `what` names
+    /// the file in errors.
+    ///
+    /// # Errors
+    /// Not JSON (or truncated), another format, another format version, a missing or unknown
+    /// field.
+    pub fn from_json(text: &str, what: &str) -> SimResult<ShardFile> {
+        let err = |message: String| SimError::Format {
+            what: format!("shard {what}"),
+            message,
+        };
+        let value: serde_json::Value = serde_json::from_str(text).map_err(|e| {
+            if e.is_eof() {
+                err(format!("the JSON ends early (a truncated file?): {e}"))
+            } else {
+                err(format!("not a JSON document: {e}"))
+            }
+        })?;
+        match value.get("format").and_then(|f| f.as_str()) {
+            Some(SHARD_FORMAT) => {}
+            Some(f) => {
+                return Err(err(format!(
+                    "format `{f}` is not a ridesim shard (`{SHARD_FORMAT}`)"
+                )));
+            }
+            None => {
+                return Err(err(format!(
+                    "not a ridesim shard file (no \"format\": \"{SHARD_FORMAT}\")"
+                )));
+            }
+        }
+        match value.get("format_version").and_then(|f| f.as_u64()) {
+            Some(v) if v == u64::from(SHARD_FORMAT_VERSION) => {}
+            v => {
+                return Err(err(format!(
+                    "shard format version {} is not the version {SHARD_FORMAT_VERSION} this ridesim reads",
+                    v.map_or("(missing)".into(), |v| v.to_string())
+                )));
+            }
+        }
+        serde_json::from_value(value).map_err(|e| err(format!("invalid shard file: {e}")))
+    }
+
+    /// Reads a shard file.
+    ///
+    /// # Errors
+    /// As [`ShardFile::from_json`]; the file cannot be read.
+    pub fn read(path: &Path) -> SimResult<ShardFile> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| SimError::io(format!("cannot read shard {}", path.display()), e))?;
+        ShardFile::from_json(&text, &path.display().to_string())
+    }
+}
+
+/// What [`merge`] rebuilds: the report's inputs.
+#[derive(Clone, Debug)]
+pub struct Merged {
+    /// The study.
+    pub study: Study,
+    /// Every run (in order) and the aggregates; `elapsed_s` is the sum of the shards' wall
+    /// times (runs), `threads` the sum of their threads.
+    pub result: StudyResult,
+    /// The envelope (`None` without class roads); `elapsed_s` and `threads` summed likewise.
+    pub envelope: Option<Envelope>,
+    /// The command line of the lowest shard without `--shard` (as arguments).
+    pub args: Vec<String>,
+    /// Number of shards.
+    pub shard_count: usize,
+}
+
+/// A run for messages: `run 17 (S3, class C, 80 km/h, seed 2, model paper)`.
+fn describe_run(study: &Study, i: usize, slot: &StudySlot) -> String {
+    format!(
+        "run {i} ({}, {}, {} km/h, {}, model {})",
+        study.cases[slot.case].label,
+        study.roads[slot.road].label,
+        study.speeds_kmh[slot.speed],
+        slot.seed.map_or("profile".into(), |s| format!("seed {s}")),
+        study.models[slot.model].name
+    )
+}
+
+/// Merges shard files (`(name, shard)` pairs in any order; the names are used in errors) into
+/// the inputs of the single-process report. Checks: one format version, one ridesim version
+/// (this build's, so that the report is the one this build writes), each shard's settings
+/// digest against its settings, one settings digest and one N across the shards; every run
+/// index 0..total exactly once, each row the run of its index, one road digest per road
+/// realisation; every envelope cell exactly once.
+///
+/// # Errors
+/// The first check that fails, naming the shard file and the run (or cell).
+pub fn merge(shards: &[(String, ShardFile)]) -> SimResult<Merged> {
+    let bad = |m: String| SimError::Inconsistent(m);
+    if shards.is_empty() {
+        return Err(bad("no shard files given".into()));
+    }
+    let mut order: Vec<usize> = (0..shards.len()).collect();
+    order.sort_by_key(|&i| shards[i].1.shard_index);
+    let (ref0, s0) = &shards[order[0]];
+    let version = crate::report::version();
+    for &i in &order {
+        let (name, s) = &shards[i];
+        if s.ridesim_version != version {
+            return Err(bad(format!(
+                "shard {name}: written by ridesim {}, but this is ridesim {version}: merge with the version that ran the shards",
+                s.ridesim_version
+            )));
+        }
+        let digest = s.settings.digest();
+        if digest != s.settings_digest {
+            return Err(bad(format!(
+                "shard {name}: its settings have digest {digest}, not the {} recorded (the file was edited or damaged)",
+                s.settings_digest
+            )));
+        }
+        if s.settings_digest != s0.settings_digest {
+            return Err(bad(format!(
+                "shard {name}: belongs to another sweep than {ref0} (settings digest {} vs {}: different models, tire sets, roads, speeds, seeds, length or solver settings)",
+                s.settings_digest, s0.settings_digest
+            )));
+        }
+        if s.shard_count != s0.shard_count {
+            return Err(bad(format!(
+                "shard {name}: is shard {} of {}, but {ref0} is of {} shards",
+                s.shard_index, s.shard_count, s0.shard_count
+            )));
+        }
+        if s.shard_index >= s.shard_count {
+            return Err(bad(format!(
+                "shard {name}: shard index {} is not below its count {}",
+                s.shard_index, s.shard_count
+            )));
+        }
+    }
+    let study = s0
+        .settings
+        .to_study()
+        .map_err(|e| bad(format!("shard {ref0}: its settings do not make a study: {e}")))?;
+    let slots = study.slots();
+    let total = slots.len();
+    let total_cells = study
+        .envelope_setup()
+        .map_or(0, |(c, _)| c.len() * study.cases.len());
+    let mut owner: Vec<Option<usize>> = vec![None; total];
+    let mut rows: Vec<Option<RunRow>> = vec![None; total];
+    let mut road_digest: HashMap<(usize, Option<u64>), (String, usize, usize)> = HashMap::new();
+    for &si in &order {
+        let (name, s) = &shards[si];
+        if s.total_runs != total || s.total_cells != total_cells {
+            return Err(bad(format!(
+                "shard {name}: says the sweep has {} runs and {} envelope cells, its settings make {total} and {total_cells}",
+                s.total_runs, s.total_cells
+            )));
+        }
+        for r in &s.runs {
+            let i = r.index;
+            let Some(slot) = slots.get(i) else {
+                return Err(bad(format!(
+                    "shard {name}: run {i} is beyond the sweep's {total} runs"
+                )));
+            };
+            let what = describe_run(&study, i, slot);
+            let row = &r.row;
+            let matches = row.model == study.models[slot.model].name
+                && row.tire_set == study.cases[slot.case].label
+                && row.road == study.roads[slot.road].label
+                && row.speed_kmh.to_bits() == study.speeds_kmh[slot.speed].to_bits()
+                && row.seed == slot.seed;
+            if !matches {
+                return Err(bad(format!(
+                    "shard {name}: {what} holds the row of another run ({}, {}, {} km/h, seed {:?}, model {})",
+                    row.tire_set, row.road, row.speed_kmh, row.seed, row.model
+                )));
+            }
+            if let Some(o) = owner[i] {
+                return Err(bad(format!(
+                    "shard {name}: {what} is also in {}",
+                    shards[o].0
+                )));
+            }
+            match road_digest.get(&(slot.road, slot.seed)) {
+                Some((d, o, j)) if *d != row.road_digest => {
+                    return Err(bad(format!(
+                        "shard {name}: {what} drove road digest {}, but {} in {} drove {d} on the same road realisation",
+                        row.road_digest,
+                        describe_run(&study, *j, &slots[*j]),
+                        shards[*o].0
+                    )));
+                }
+                Some(_) => {}
+                None => {
+                    road_digest.insert((slot.road, slot.seed), (row.road_digest.clone(), si, i));
+                }
+            }
+            owner[i] = Some(si);
+            rows[i] = Some(row.clone());
+        }
+    }
+    let given = || {
+        let mut ks: Vec<usize> = shards.iter().map(|(_, s)| s.shard_index).collect();
+        ks.sort_unstable();
+        ks.dedup();
+        let ks: Vec<String> = ks.iter().map(usize::to_string).collect();
+        format!("shards given: {} of {}", ks.join(","), s0.shard_count)
+    };
+    if let Some(i) = owner.iter().position(Option::is_none) {
+        let more = owner.iter().filter(|o| o.is_none()).count() - 1;
+        let more = if more > 0 {
+            format!(" (and {more} more runs)")
+        } else {
+            String::new()
+        };
+        return Err(bad(format!(
+            "{} is in no shard{more}; {}",
+            describe_run(&study, i, &slots[i]),
+            given()
+        )));
+    }
+    // Envelope cells.
+    let classes = study.envelope_setup().map(|(c, _)| c).unwrap_or_default();
+    let describe_cell = |j: usize| {
+        let nc = classes.len().max(1);
+        format!(
+            "envelope cell {j} ({}, class {})",
+            study.cases.get(j / nc).map_or("?", |c| c.label.as_str()),
+            classes.get(j % nc).map_or("?", |c| c.letter())
+        )
+    };
+    let mut cell_owner: Vec<Option<usize>> = vec![None; total_cells];
+    let mut cells: Vec<ComputedCell> = Vec::with_capacity(total_cells);
+    for &si in &order {
+        let (name, s) = &shards[si];
+        for c in &s.envelope_cells {
+            let j = c.index;
+            if j >= total_cells {
+                return Err(bad(format!(
+                    "shard {name}: envelope cell {j} is beyond the envelope's {total_cells} cells"
+                )));
+            }
+            let nc = classes.len();
+            if c.cell.tire_set != study.cases[j / nc].label || c.cell.class != classes[j % nc] {
+                return Err(bad(format!(
+                    "shard {name}: {} holds the cell of {}, class {}",
+                    describe_cell(j),
+                    c.cell.tire_set,
+                    c.cell.class.letter()
+                )));
+            }
+            if let Some(o) = cell_owner[j] {
+                return Err(bad(format!(
+                    "shard {name}: {} is also in {}",
+                    describe_cell(j),
+                    shards[o].0
+                )));
+            }
+            cell_owner[j] = Some(si);
+            cells.push(c.clone());
+        }
+    }
+    if let Some(j) = cell_owner.iter().position(Option::is_none) {
+        return Err(bad(format!(
+            "{} is in no shard; {}",
+            describe_cell(j),
+            given()
+        )));
+    }
+    let mut ks: Vec<usize> = shards.iter().map(|(_, s)| s.shard_index).collect();
+    ks.sort_unstable();
+    if let Some(w) = ks.windows(2).find(|w| w[0] == w[1]) {
+        let names: Vec<&str> = shards
+            .iter()
+            .filter(|(_, s)| s.shard_index == w[0])
+            .map(|(n, _)| n.as_str())
+            .collect();
+        return Err(bad(format!(
+            "shard {} of {} is given twice: {}",
+            w[0],
+            s0.shard_count,
+            names.join(" and ")
+        )));
+    }
+    let runs: Vec<RunRow> = rows.into_iter().map(|r| r.expect("checked")).collect();
+    let aggregates = aggregate(&runs);
+    let sum = |f: &dyn Fn(&ShardFile) -> f64| shards.iter().map(|(_, s)| f(s)).sum::<f64>();
+    let threads: usize = shards.iter().map(|(_, s)| s.threads).sum();
+    let result = StudyResult {
+        runs,
+        aggregates,
+        elapsed_s: sum(&|s| s.elapsed_s),
+        threads,
+    };
+    let envelope = study.envelope_setup().map(|(classes, options)| {
+        assemble_envelope(
+            &study.cases,
+            &classes,
+            &study.settings,
+            &options,
+            cells,
+            sum(&|s| s.envelope_elapsed_s),
+            threads,
+        )
+    });
+    Ok(Merged {
+        args: s0.args.clone(),
+        shard_count: s0.shard_count,
+        study,
+        result,
+        envelope,
+    })
+}
+
+/// Reads the shard files at `paths` (a folder stands for the `*.json` files in it, in name
+/// order) and merges them ([`merge`]).
+///
+/// # Errors
+/// As [`ShardFile::read`] and [`merge`]; a folder without shard files.
+pub fn merge_files(paths: &[&Path]) -> SimResult<Merged> {
+    let mut files = Vec::new();
+    for p in paths {
+        if p.is_dir() {
+            let mut found: Vec<std::path::PathBuf> = std::fs::read_dir(p)
+                .map_err(|e| SimError::io(format!("cannot read folder {}", p.display()), e))?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|f| f.is_file() && f.extension().is_some_and(|x| x == "json"))
+                .collect();
+            found.sort();
+            if found.is_empty() {
+                return Err(SimError::Inconsistent(format!(
+                    "folder {} holds no shard files (*.json)",
+                    p.display()
+                )));
+            }
+            files.extend(found);
+        } else {
+            files.push(p.to_path_buf());
+        }
+    }
+    let shards = files
+        .iter()
+        .map(|f| Ok((f.display().to_string(), ShardFile::read(f)?)))
+        .collect::<SimResult<Vec<_>>>()?;
+    merge(&shards)
+}
+
+/// Runs every shard of `n` in this process (for checks and tests: the merge of these equals
+/// [`Study::run`] and [`Study::envelope`]).
+///
+/// # Errors
+/// As [`run_shard`].
+pub fn run_all_shards(
+    study: &Study,
+    n: usize,
+    cancel: Option<&CancelToken>,
+) -> SimResult<Vec<ShardFile>> {
+    let plan = study.shard_plan(n)?;
+    (0..n)
+        .map(|k| {
+            run_shard(
+                study,
+                &plan,
+                k,
+                &[],
+                &StudyOptions {
+                    cancel,
+                    ..Default::default()
+                },
+            )
+        })
+        .collect()
+}
