@@ -960,3 +960,224 @@ pub fn run_all_shards(
         })
         .collect()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ridesim_road::Iso8608Class;
+
+    fn small() -> Study {
+        let mut s = Study::paper_default();
+        s.models.truncate(1);
+        s.cases.truncate(2);
+        s.roads = vec![
+            StudyRoad::class(Iso8608Class::B),
+            StudyRoad::class(Iso8608Class::D),
+        ];
+        s.speeds_kmh = vec![60.0, 100.0];
+        s.seeds = vec![1, 2];
+        s.length_m = 300.0;
+        s
+    }
+
+    #[test]
+    fn every_run_and_cell_is_in_exactly_one_shard() {
+        let s = small();
+        let (runs, cells) = (s.run_count(), 4);
+        for n in (1..=7).chain([runs + cells + 5]) {
+            let plan = s.shard_plan(n).unwrap();
+            assert_eq!(plan.runs.len(), n);
+            let mut r: Vec<usize> = plan.runs.concat();
+            r.sort_unstable();
+            assert_eq!(r, (0..runs).collect::<Vec<_>>(), "N = {n}");
+            let mut c: Vec<usize> = plan.cells.concat();
+            c.sort_unstable();
+            assert_eq!(c, (0..cells).collect::<Vec<_>>(), "N = {n}");
+            // Deterministic: the same plan every time.
+            assert_eq!(plan, s.shard_plan(n).unwrap());
+        }
+        assert!(s.shard_plan(0).is_err());
+    }
+
+    #[test]
+    fn the_paper_sweep_balances() {
+        // Greedy longest-first is within 4/3 of the optimum (Graham 1969); with thousands of
+        // runs of a few distinct costs it is far better: measured 1.000 at N = 4 and 1.002 at
+        // N = 16 (see docs/cluster.md).
+        let s = Study::paper_default();
+        for (n, bound) in [(4, 1.01), (16, 1.02)] {
+            let plan = s.shard_plan(n).unwrap();
+            let imbalance = plan.imbalance();
+            let total: u64 = plan.load_steps.iter().sum();
+            eprintln!(
+                "paper default, N = {n}: max/mean shard cost {imbalance:.4} ({} runs, {} cells, {total} steps)",
+                s.run_count(),
+                plan.cells.concat().len()
+            );
+            assert!(imbalance <= bound, "N = {n}: {imbalance}");
+        }
+    }
+
+    #[test]
+    fn the_spec_round_trips_through_json() {
+        let mut s = small();
+        let p = TwoTrackProfile::new(
+            0.05,
+            (0..4000).map(|i| 1e-3 * (0.37 * i as f64).sin()).collect(),
+            (0..4000).map(|i| 1e-3 * (0.29 * i as f64).cos() / 3.0).collect(),
+        )
+        .unwrap();
+        s.roads.push(StudyRoad {
+            label: "wavy".into(),
+            source: RoadSource::profile(p, "wavy.csv"),
+        });
+        let spec = StudySpec::of(&s);
+        let text = serde_json::to_string(&spec).unwrap();
+        let back: StudySpec = serde_json::from_str(&text).unwrap();
+        assert_eq!(back, spec);
+        assert_eq!(back.digest(), spec.digest());
+        let rebuilt = back.to_study().unwrap();
+        assert_eq!(StudySpec::of(&rebuilt), spec);
+        assert_eq!(rebuilt.run_count(), s.run_count());
+        // Another seed list is another sweep.
+        let mut other = spec.clone();
+        other.seeds = vec![1, 3];
+        assert_ne!(other.digest(), spec.digest());
+        // A damaged profile is refused by its digest.
+        let mut damaged = spec.clone();
+        if let Some(RoadEntry::Profile { left_m, .. }) = damaged.roads.last_mut() {
+            left_m[7] += 1e-9;
+        }
+        let e = damaged.to_study().unwrap_err().to_string();
+        assert!(e.contains("road `wavy`") && e.contains("digest"), "{e}");
+    }
+
+    #[test]
+    fn floats_round_trip_exactly() {
+        // Values whose shortest form needs 17 digits, where a fast parser may be 1 ulp off.
+        let xs = [
+            0.1 + 0.2,
+            1.0 / 3.0,
+            2.0_f64.sqrt() * 1e-300,
+            f64::MIN_POSITIVE,
+            5e-324,
+            f64::MAX,
+            0.6931471805599453,
+            9007199254740993.0,
+        ];
+        let mut v: Vec<f64> = xs.to_vec();
+        let mut x = 0.123456789_f64;
+        for _ in 0..10_000 {
+            x = (x * 3.999_999_9 * (1.0 - x)).abs();
+            v.push(x * 1e-3);
+        }
+        let back: Vec<f64> = serde_json::from_str(&serde_json::to_string(&v).unwrap()).unwrap();
+        assert!(v.iter().zip(&back).all(|(a, b)| a.to_bits() == b.to_bits()));
+    }
+
+    #[test]
+    fn merged_shards_equal_the_single_run_bit_for_bit() {
+        let s = small();
+        let single = s.run(&StudyOptions::default()).unwrap();
+        let envelope = s.envelope(None).unwrap().unwrap();
+        for n in [3, 40] {
+            let shards: Vec<(String, ShardFile)> = run_all_shards(&s, n, None)
+                .unwrap()
+                .into_iter()
+                .rev()
+                .map(|f| {
+                    // Through the file format.
+                    let text = String::from_utf8(f.to_json().unwrap()).unwrap();
+                    let back = ShardFile::from_json(&text, "x").unwrap();
+                    assert_eq!(back.to_json().unwrap(), text.as_bytes());
+                    (format!("s{}", f.shard_index), back)
+                })
+                .collect();
+            let m = merge(&shards).unwrap();
+            assert_eq!(
+                serde_json::to_string(&m.result.runs).unwrap(),
+                serde_json::to_string(&single.runs).unwrap()
+            );
+            assert_eq!(
+                serde_json::to_string(&m.result.aggregates).unwrap(),
+                serde_json::to_string(&single.aggregates).unwrap()
+            );
+            let (mut a, mut b) = (m.envelope.unwrap(), envelope.clone());
+            (a.elapsed_s, a.threads, b.elapsed_s, b.threads) = (0.0, 0, 0.0, 0);
+            assert_eq!(
+                serde_json::to_string(&a).unwrap(),
+                serde_json::to_string(&b).unwrap()
+            );
+        }
+    }
+
+    #[test]
+    fn shard_arguments_and_environments() {
+        assert_eq!(parse_shard("2/4").unwrap(), (2, 4));
+        for bad in ["4/4", "0/0", "x", "1", "-1/4", "1/4/2", ""] {
+            assert!(parse_shard(bad).is_err(), "{bad}");
+        }
+        let env = |pairs: &[(&str, &str)]| {
+            let m: HashMap<String, String> = pairs
+                .iter()
+                .map(|(a, b)| (a.to_string(), b.to_string()))
+                .collect();
+            move |k: &str| m.get(k).cloned()
+        };
+        let slurm = [("SLURM_ARRAY_TASK_ID", "3"), ("SLURM_ARRAY_TASK_COUNT", "8")];
+        assert_eq!(shard_from_env(env(&slurm)).unwrap(), (3, 8));
+        let full = [
+            ("SLURM_ARRAY_TASK_ID", "3"),
+            ("SLURM_ARRAY_TASK_COUNT", "8"),
+            ("SLURM_ARRAY_TASK_MIN", "0"),
+            ("SLURM_ARRAY_TASK_MAX", "7"),
+            ("SLURM_ARRAY_TASK_STEP", "1"),
+        ];
+        assert_eq!(shard_from_env(env(&full)).unwrap(), (3, 8));
+        let offset = [
+            ("SLURM_ARRAY_TASK_ID", "3"),
+            ("SLURM_ARRAY_TASK_COUNT", "8"),
+            ("SLURM_ARRAY_TASK_MIN", "1"),
+        ];
+        let e = shard_from_env(env(&offset)).unwrap_err().to_string();
+        assert!(e.contains("SLURM_ARRAY_TASK_MIN=1"), "{e}");
+        let step = [
+            ("SLURM_ARRAY_TASK_ID", "2"),
+            ("SLURM_ARRAY_TASK_COUNT", "4"),
+            ("SLURM_ARRAY_TASK_STEP", "2"),
+        ];
+        assert!(shard_from_env(env(&step)).is_err());
+        let k8s = [("JOB_COMPLETION_INDEX", "5"), ("RIDESIM_SHARD_COUNT", "6")];
+        assert_eq!(shard_from_env(env(&k8s)).unwrap(), (5, 6));
+        let e = shard_from_env(env(&[("JOB_COMPLETION_INDEX", "5")]))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("RIDESIM_SHARD_COUNT"), "{e}");
+        let e = shard_from_env(env(&[])).unwrap_err().to_string();
+        for v in [
+            "SLURM_ARRAY_TASK_ID",
+            "SLURM_ARRAY_TASK_COUNT",
+            "JOB_COMPLETION_INDEX",
+            "RIDESIM_SHARD_COUNT",
+        ] {
+            assert!(e.contains(v), "{e}");
+        }
+        let over = [("JOB_COMPLETION_INDEX", "6"), ("RIDESIM_SHARD_COUNT", "6")];
+        assert!(shard_from_env(env(&over)).is_err());
+    }
+
+    #[test]
+    fn command_line_options_are_removed_and_replaced() {
+        let a: Vec<String> = ["ridesim", "compare", "--shard", "1/4", "--out=x.json", "--seeds", "1"]
+            .map(String::from)
+            .to_vec();
+        assert_eq!(
+            without_option(&a, "--shard"),
+            ["ridesim", "compare", "--out=x.json", "--seeds", "1"]
+        );
+        assert_eq!(
+            with_option(&without_option(&a, "--shard"), "--out", "rep"),
+            ["ridesim", "compare", "--seeds", "1", "--out", "rep"]
+        );
+    }
+}
