@@ -27,6 +27,8 @@ mod cli_events;
 mod cli_spectra;
 // Nonlinear suspension end to end: bump stops over a pothole and on class D (issue 11).
 mod cli_suspension;
+// `ridesim compare --shard K/N` and `compare merge`: shards merge into the single report (issue 13).
+mod cli_shard;
 // `ridesim envelope`: safe speeds per tire set and road class, their threshold property.
 mod cli_envelope;
 // The model ladder: footprint, realistic damping, CRN across rungs, robustness report.

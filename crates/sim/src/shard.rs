@@ -215,6 +215,28 @@ impl StudySpec {
         Ok(study)
     }
 
+    /// The settings in which `self` and `other` differ, in words (`seeds, speeds`).
+    pub fn differences(&self, other: &StudySpec) -> String {
+        let mut d = Vec::new();
+        let mut check = |differs: bool, what: &'static str| {
+            if differs {
+                d.push(what);
+            }
+        };
+        check(self.models != other.models, "models");
+        check(self.cases != other.cases, "tire sets");
+        check(self.roads != other.roads, "roads");
+        check(self.speeds_kmh != other.speeds_kmh, "speeds");
+        check(self.seeds != other.seeds, "seeds");
+        check(self.length_m.to_bits() != other.length_m.to_bits(), "length");
+        check(self.settings != other.settings, "solver settings");
+        if d.is_empty() {
+            "settings".into()
+        } else {
+            d.join(", ")
+        }
+    }
+
     /// The digest of the spec: FNV-1a (64 bit) of its compact JSON, as 16 hex digits.
     pub fn digest(&self) -> String {
         let bytes = serde_json::to_vec(self).unwrap_or_default();
@@ -471,9 +493,27 @@ pub fn without_option(args: &[String], flag: &str) -> Vec<String> {
 /// `args` with the value of `flag` replaced by `value` (`--out X` or `--out=X`), or `flag value`
 /// appended when absent.
 pub fn with_option(args: &[String], flag: &str, value: &str) -> Vec<String> {
-    let mut out = without_option(args, flag);
-    out.push(flag.to_string());
-    out.push(value.to_string());
+    let eq = format!("{flag}=");
+    let mut out = Vec::with_capacity(args.len() + 2);
+    let mut found = false;
+    let mut it = args.iter();
+    while let Some(a) = it.next() {
+        if a == flag {
+            out.push(a.clone());
+            out.push(value.to_string());
+            it.next();
+            found = true;
+        } else if a.starts_with(&eq) {
+            out.push(format!("{eq}{value}"));
+            found = true;
+        } else {
+            out.push(a.clone());
+        }
+    }
+    if !found {
+        out.push(flag.to_string());
+        out.push(value.to_string());
+    }
     out
 }
 
@@ -707,8 +747,10 @@ pub fn merge(shards: &[(String, ShardFile)]) -> SimResult<Merged> {
         }
         if s.settings_digest != s0.settings_digest {
             return Err(bad(format!(
-                "shard {name}: belongs to another sweep than {ref0} (settings digest {} vs {}: different models, tire sets, roads, speeds, seeds, length or solver settings)",
-                s.settings_digest, s0.settings_digest
+                "shard {name}: belongs to another sweep than {ref0} (settings digest {} vs {}: different {})",
+                s.settings_digest,
+                s0.settings_digest,
+                s.settings.differences(&s0.settings)
             )));
         }
         if s.shard_count != s0.shard_count {
@@ -1177,7 +1219,13 @@ mod tests {
         );
         assert_eq!(
             with_option(&without_option(&a, "--shard"), "--out", "rep"),
-            ["ridesim", "compare", "--seeds", "1", "--out", "rep"]
+            ["ridesim", "compare", "--out=rep", "--seeds", "1"]
+        );
+        let b: Vec<String> = ["ridesim", "compare", "--out", "x.json", "-q"].map(String::from).to_vec();
+        assert_eq!(with_option(&b, "--out", "rep"), ["ridesim", "compare", "--out", "rep", "-q"]);
+        assert_eq!(
+            with_option(&b[..2], "--out", "rep"),
+            ["ridesim", "compare", "--out", "rep"]
         );
     }
 }
