@@ -17,6 +17,22 @@
 //!
 //! Floats round-trip exactly: serde_json writes the shortest representation that parses back
 //! to the same `f64`, and this crate enables its `float_roundtrip` parser.
+//!
+//! ```no_run
+//! use ridesim_sim::shard::{merge, run_shard};
+//! use ridesim_sim::{Study, StudyOptions};
+//! let study = Study::paper_default();
+//! let plan = study.shard_plan(3)?; // balanced, deterministic: runs and envelope cells
+//! let shards = (0..3)
+//!     .map(|k| {
+//!         let file = run_shard(&study, &plan, k, &[], &StudyOptions::default())?;
+//!         Ok((format!("shard {k}"), file)) // a ShardFile: to_json, from_json, read
+//!     })
+//!     .collect::<Result<Vec<_>, ridesim_sim::SimError>>()?;
+//! let merged = merge(&shards)?; // checks, no simulation
+//! assert_eq!(merged.result.runs.len(), study.run_count());
+//! # Ok::<(), ridesim_sim::SimError>(())
+//! ```
 
 use crate::CancelToken;
 use crate::case::Case;
@@ -298,8 +314,11 @@ impl ShardPlan {
 impl Study {
     /// Splits the study's runs and envelope cells into `n` shards: longest first onto the
     /// least loaded shard (costs from [`run_cost_steps`] and [`cell_cost_steps`]; ties by
-    /// runs before cells, then index; the least loaded shard of equals is the lowest). The plan
-    /// depends on the study only, so every shard of a cluster job computes the same plan.
+    /// runs before cells, then index; the least loaded shard of equals is the lowest). The runs
+    /// of one (model, case, road, speed), which differ only in the seed and share one spectral
+    /// expectation, go to one shard as a unit while there are at least 4 such units per shard;
+    /// with fewer, each is cut into that many chunks of consecutive seeds. The plan depends on
+    /// the study only, so every shard of a cluster job computes the same plan.
     ///
     /// # Errors
     /// `n` = 0; as [`Study::check`] and [`Study::drive`].
@@ -309,25 +328,38 @@ impl Study {
         }
         self.check()?;
         let slots = self.slots();
-        // The cost depends on (model, case, road, speed) only: one drive per template.
-        let mut costs = Vec::with_capacity(slots.len());
-        let mut last: Option<((usize, usize, usize, usize), u64)> = None;
-        for s in &slots {
+        // The runs of one (model, case, road, speed) differ only in the seed and share one
+        // spectral expectation: they stay together (computed once), unless there are too few
+        // such templates to balance N shards (fewer than 4 per shard), when each is cut into
+        // chunks of consecutive seeds. Cost: one drive per template.
+        let mut templates: Vec<(u64, Vec<usize>)> = Vec::new();
+        let mut last: Option<(usize, usize, usize, usize)> = None;
+        for (i, s) in slots.iter().enumerate() {
             let key = (s.model, s.case, s.road, s.speed);
-            let c = match last {
-                Some((k, c)) if k == key => c,
-                _ => run_cost_steps(self, s)?,
-            };
-            last = Some((key, c));
-            costs.push(c);
+            if last != Some(key) {
+                templates.push((run_cost_steps(self, s)?, Vec::new()));
+                last = Some(key);
+            }
+            templates.last_mut().expect("pushed").1.push(i);
         }
-        let cells = self.envelope_setup().map_or(0, |(c, _)| c.len() * self.cases.len());
+        let chunks = (4 * n).div_ceil(templates.len().max(1));
+        let mut units: Vec<(u64, Vec<usize>)> = Vec::new();
+        for (cost, runs) in templates {
+            let c = chunks.clamp(1, runs.len());
+            let size = runs.len().div_ceil(c);
+            for chunk in runs.chunks(size) {
+                units.push((cost * chunk.len() as u64, chunk.to_vec()));
+            }
+        }
+        let cells = self
+            .envelope_setup()
+            .map_or(0, |(c, _)| c.len() * self.cases.len());
         let cell_cost = cell_cost_steps(self);
-        // (cost, kind: 0 run / 1 cell, index)
-        let mut items: Vec<(u64, u8, usize)> = costs
+        // (cost, kind: 0 runs / 1 cell, index of the unit or cell)
+        let mut items: Vec<(u64, u8, usize)> = units
             .iter()
             .enumerate()
-            .map(|(i, &c)| (c, 0, i))
+            .map(|(i, u)| (u.0, 0, i))
             .chain((0..cells).map(|i| (cell_cost, 1, i)))
             .collect();
         items.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
@@ -343,7 +375,7 @@ impl Study {
                 .expect("n ≥ 1");
             plan.load_steps[k] += cost;
             if kind == 0 {
-                plan.runs[k].push(i);
+                plan.runs[k].extend_from_slice(&units[i].1);
             } else {
                 plan.cells[k].push(i);
             }
@@ -365,7 +397,7 @@ pub fn parse_shard(text: &str) -> SimResult<(usize, usize)> {
         SimError::invalid(
             "shard",
             format!(
-                "expects K/N (shard K of N, 0-based: 0 ≤ K < N, e.g. 0/4) or auto, got `{text}`"
+                "expects K/N (part K of N, 0-based: 0 ≤ K < N, e.g. 0/4) or auto, got `{text}`"
             ),
         )
     };
@@ -379,14 +411,14 @@ fn check_shard(k: usize, n: usize, given: &str) -> SimResult<(usize, usize)> {
     if n == 0 {
         return Err(SimError::invalid(
             "shard",
-            format!("`{given}`: the shard count N must be at least 1"),
+            format!("`{given}`: the count N must be at least 1"),
         ));
     }
     if k >= n {
         return Err(SimError::invalid(
             "shard",
             format!(
-                "`{given}`: shard K = {k} is not below N = {n} (shards are numbered 0..={})",
+                "`{given}`: K = {k} is not below N = {n} (K is 0-based: 0..={})",
                 n - 1
             ),
         ));
@@ -777,7 +809,9 @@ pub fn merge(shards: &[(String, ShardFile)]) -> SimResult<Merged> {
         .map_or(0, |(c, _)| c.len() * study.cases.len());
     let mut owner: Vec<Option<usize>> = vec![None; total];
     let mut rows: Vec<Option<RunRow>> = vec![None; total];
-    let mut road_digest: HashMap<(usize, Option<u64>), (String, usize, usize)> = HashMap::new();
+    // One realisation per road, seed and road band (a rung may change the band's upper edge).
+    type Realisation = (usize, Option<u64>, Option<u64>);
+    let mut road_digest: HashMap<Realisation, (String, usize, usize)> = HashMap::new();
     for &si in &order {
         let (name, s) = &shards[si];
         if s.total_runs != total || s.total_cells != total_cells {
@@ -812,7 +846,11 @@ pub fn merge(shards: &[(String, ShardFile)]) -> SimResult<Merged> {
                     shards[o].0
                 )));
             }
-            match road_digest.get(&(slot.road, slot.seed)) {
+            let band = study.models[slot.model]
+                .road_n_max_cycles_per_m
+                .map(f64::to_bits);
+            let realisation = (slot.road, slot.seed, band);
+            match road_digest.get(&realisation) {
                 Some((d, o, j)) if *d != row.road_digest => {
                     return Err(bad(format!(
                         "shard {name}: {what} drove road digest {}, but {} in {} drove {d} on the same road realisation",
@@ -823,7 +861,7 @@ pub fn merge(shards: &[(String, ShardFile)]) -> SimResult<Merged> {
                 }
                 Some(_) => {}
                 None => {
-                    road_digest.insert((slot.road, slot.seed), (row.road_digest.clone(), si, i));
+                    road_digest.insert(realisation, (row.road_digest.clone(), si, i));
                 }
             }
             owner[i] = Some(si);
@@ -1010,7 +1048,9 @@ mod tests {
 
     fn small() -> Study {
         let mut s = Study::paper_default();
-        s.models.truncate(1);
+        // Two rungs with different road bands: different realisations on the same seed.
+        s.models.retain(|m| m.name == "paper" || m.name == "realistic");
+        assert_eq!(s.models.len(), 2);
         s.cases.truncate(2);
         s.roads = vec![
             StudyRoad::class(Iso8608Class::B),
