@@ -56,6 +56,10 @@ pub const SHARD_FORMAT: &str = "ridesim-shard";
 /// The version of the shard file format this build reads and writes.
 pub const SHARD_FORMAT_VERSION: u32 = 1;
 
+/// Largest shard count N: as many as a study may have runs ([`crate::study::MAX_RUNS`]); more
+/// shards could only be empty.
+pub const MAX_SHARDS: usize = crate::study::MAX_RUNS;
+
 /// A tire set of a [`StudySpec`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -323,8 +327,11 @@ impl Study {
     /// # Errors
     /// `n` = 0; as [`Study::check`] and [`Study::drive`].
     pub fn shard_plan(&self, n: usize) -> SimResult<ShardPlan> {
-        if n == 0 {
-            return Err(SimError::invalid("shard", "count N must be at least 1"));
+        if n == 0 || n > MAX_SHARDS {
+            return Err(SimError::invalid(
+                "shard",
+                format!("count N must be 1..={MAX_SHARDS}, got {n}"),
+            ));
         }
         self.check()?;
         let slots = self.slots();
@@ -369,11 +376,13 @@ impl Study {
             cells: vec![Vec::new(); n],
             load_steps: vec![0; n],
         };
+        // The least loaded shard (the lowest of equals) on top.
+        let mut heap: std::collections::BinaryHeap<std::cmp::Reverse<(u64, usize)>> =
+            (0..n).map(|k| std::cmp::Reverse((0, k))).collect();
         for (cost, kind, i) in items {
-            let k = (0..n)
-                .min_by_key(|&k| (plan.load_steps[k], k))
-                .expect("n ≥ 1");
-            plan.load_steps[k] += cost;
+            let std::cmp::Reverse((load, k)) = heap.pop().expect("n ≥ 1");
+            plan.load_steps[k] = load + cost;
+            heap.push(std::cmp::Reverse((load + cost, k)));
             if kind == 0 {
                 plan.runs[k].extend_from_slice(&units[i].1);
             } else {
@@ -412,6 +421,12 @@ fn check_shard(k: usize, n: usize, given: &str) -> SimResult<(usize, usize)> {
         return Err(SimError::invalid(
             "shard",
             format!("`{given}`: the count N must be at least 1"),
+        ));
+    }
+    if n > MAX_SHARDS {
+        return Err(SimError::invalid(
+            "shard",
+            format!("`{given}`: the count N must be at most {MAX_SHARDS} (a study's most runs)"),
         ));
     }
     if k >= n {
@@ -1084,8 +1099,8 @@ mod tests {
     #[test]
     fn the_paper_sweep_balances() {
         // Greedy longest-first is within 4/3 of the optimum (Graham 1969); with thousands of
-        // runs of a few distinct costs it is far better: measured 1.000 at N = 4 and 1.002 at
-        // N = 16 (see docs/cluster.md).
+        // runs of a few distinct costs it is far better: measured 1.0000 at N = 4 and 1.0040
+        // at N = 16 (see docs/cluster.md).
         let s = Study::paper_default();
         for (n, bound) in [(4, 1.01), (16, 1.02)] {
             let plan = s.shard_plan(n).unwrap();
@@ -1196,7 +1211,7 @@ mod tests {
     #[test]
     fn shard_arguments_and_environments() {
         assert_eq!(parse_shard("2/4").unwrap(), (2, 4));
-        for bad in ["4/4", "0/0", "x", "1", "-1/4", "1/4/2", ""] {
+        for bad in ["4/4", "0/0", "x", "1", "-1/4", "1/4/2", "", "0/100001", "0/99999999999999999999"] {
             assert!(parse_shard(bad).is_err(), "{bad}");
         }
         let env = |pairs: &[(&str, &str)]| {
