@@ -125,13 +125,24 @@ fn assert_same_report(a: &Path, b: &Path) {
             std::fs::read(b.join(&name)).unwrap(),
         );
         match name.as_str() {
-            "summary.json" => assert_eq!(summary_without_wall_time(a), summary_without_wall_time(b)),
+            "summary.json" => {
+                assert_eq!(summary_without_wall_time(a), summary_without_wall_time(b))
+            }
             "report.md" | "report.html" => {
                 let (x, y) = (String::from_utf8(x).unwrap(), String::from_utf8(y).unwrap());
                 assert_ne!(x, without_wall_time(&x), "{name} has its wall time");
                 let (x, y) = (without_wall_time(&x), without_wall_time(&y));
-                if let Some((l, (p, q))) = x.lines().zip(y.lines()).enumerate().find(|(_, (p, q))| p != q) {
-                    panic!("{name} line {l} differs:\n{}\n{}", &p[..p.len().min(400)], &q[..q.len().min(400)]);
+                if let Some((l, (p, q))) = x
+                    .lines()
+                    .zip(y.lines())
+                    .enumerate()
+                    .find(|(_, (p, q))| p != q)
+                {
+                    panic!(
+                        "{name} line {l} differs:\n{}\n{}",
+                        &p[..p.len().min(400)],
+                        &q[..q.len().min(400)]
+                    );
                 }
                 assert!(x == y, "{name} differs in length");
             }
@@ -148,7 +159,11 @@ fn three_shards_in_any_order_merge_into_the_single_process_report() {
         std::fs::create_dir_all(d).unwrap();
     }
     // The same command line (same --out name) in two folders.
-    ok(compare_in(&single, &strs(&with(&SWEEP, &["--out", "report", "-q"])), &[]));
+    ok(compare_in(
+        &single,
+        &strs(&with(&SWEEP, &["--out", "report", "-q"])),
+        &[],
+    ));
     for k in 0..3 {
         shard(&sharded, &SWEEP, k, 3, &format!("shard-{k}.json"));
     }
@@ -164,19 +179,31 @@ fn three_shards_in_any_order_merge_into_the_single_process_report() {
         ],
         &[],
     ));
-    assert!(run.stderr.contains("merged 3 shard(s) of 3: 32 runs"), "{}", run.stderr);
+    assert!(
+        run.stderr.contains("merged 3 shard(s) of 3: 32 runs"),
+        "{}",
+        run.stderr
+    );
     assert_same_report(&single.join("report"), &sharded.join("report"));
     // The merged report states that its wall time is a sum; its command line is the sweep's.
     let md = std::fs::read_to_string(sharded.join("report/report.md")).unwrap();
-    assert!(md.contains("summed over the 3 shards it was merged from"), "{md}");
-    assert!(!md.contains("--shard") && md.contains("--models paper,footprint --threads 2 --out report"));
+    assert!(
+        md.contains("summed over the 3 shards it was merged from"),
+        "{md}"
+    );
+    assert!(
+        !md.contains("--shard") && md.contains("--models paper,footprint --threads 2 --out report")
+    );
     // The shard file: format, version, N, K, indices, the settings and their digest.
     let s: Value =
         serde_json::from_str(&std::fs::read_to_string(sharded.join("shard-1.json")).unwrap())
             .unwrap();
     assert_eq!(s["format"], "ridesim-shard");
     assert_eq!(s["format_version"], 1);
-    assert_eq!((s["shard_index"].as_u64(), s["shard_count"].as_u64()), (Some(1), Some(3)));
+    assert_eq!(
+        (s["shard_index"].as_u64(), s["shard_count"].as_u64()),
+        (Some(1), Some(3))
+    );
     assert_eq!(s["total_runs"], 32);
     assert_eq!(s["settings"]["seeds"], serde_json::json!([1, 2]));
     assert!(!s["command_line"].as_str().unwrap().contains("--shard"));
@@ -191,7 +218,11 @@ fn three_shards_in_any_order_merge_into_the_single_process_report() {
     }
     let again = compare_in(&sharded, &["merge", "shards", "--out", "report"], &[]);
     assert_bad_input(&again, &["report"]);
-    ok(compare_in(&sharded, &["merge", "shards", "--out", "report", "--force"], &[]));
+    ok(compare_in(
+        &sharded,
+        &["merge", "shards", "--out", "report", "--force"],
+        &[],
+    ));
     assert_same_report(&single.join("report"), &sharded.join("report"));
 }
 
@@ -237,7 +268,11 @@ fn more_shards_than_runs_and_road_files_merge_without_the_files() {
         "--models",
         "paper",
     ];
-    ok(compare_in(&single, &strs(&with(&sweep, &["--out", "report", "-q"])), &[]));
+    ok(compare_in(
+        &single,
+        &strs(&with(&sweep, &["--out", "report", "-q"])),
+        &[],
+    ));
     for k in 0..6 {
         shard(&sharded, &sweep, k, 6, &format!("s{k}.json"));
     }
@@ -264,7 +299,16 @@ fn more_shards_than_runs_and_road_files_merge_without_the_files() {
 #[test]
 fn shard_auto_reads_slurm_and_kubernetes_indices() {
     let dir = scratch("cli_shard_auto");
-    let tiny = ["--scenarios", "1", "--road", "bump.json", "--speeds-kmh", "50,90", "--models", "paper"];
+    let tiny = [
+        "--scenarios",
+        "1",
+        "--road",
+        "bump.json",
+        "--speeds-kmh",
+        "50,90",
+        "--models",
+        "paper",
+    ];
     std::fs::copy(
         concat!(env!("CARGO_MANIFEST_DIR"), "/roads/bump.json"),
         dir.join("bump.json"),
@@ -279,9 +323,16 @@ fn shard_auto_reads_slurm_and_kubernetes_indices() {
         ("SLURM_ARRAY_TASK_MIN", "0"),
         ("SLURM_ARRAY_TASK_MAX", "2"),
     ];
-    ok(compare_in(&dir, &strs(&with(&tiny, &["--shard", "auto", "-q"])), &slurm));
+    ok(compare_in(
+        &dir,
+        &strs(&with(&tiny, &["--shard", "auto", "-q"])),
+        &slurm,
+    ));
     let s = read("ridesim-shard-1-of-3.json");
-    assert_eq!((s["shard_index"].as_u64(), s["shard_count"].as_u64()), (Some(1), Some(3)));
+    assert_eq!(
+        (s["shard_index"].as_u64(), s["shard_count"].as_u64()),
+        (Some(1), Some(3))
+    );
     let k8s = [("JOB_COMPLETION_INDEX", "2"), ("RIDESIM_SHARD_COUNT", "4")];
     ok(compare_in(
         &dir,
@@ -289,7 +340,10 @@ fn shard_auto_reads_slurm_and_kubernetes_indices() {
         &k8s,
     ));
     let s = read("k.json");
-    assert_eq!((s["shard_index"].as_u64(), s["shard_count"].as_u64()), (Some(2), Some(4)));
+    assert_eq!(
+        (s["shard_index"].as_u64(), s["shard_count"].as_u64()),
+        (Some(2), Some(4))
+    );
     assert!(!s["command_line"].as_str().unwrap().contains("--shard"));
     // Ids that are not 0..N-1, a missing count, no scheduler: refused, nothing written.
     let offset = [
@@ -297,7 +351,11 @@ fn shard_auto_reads_slurm_and_kubernetes_indices() {
         ("SLURM_ARRAY_TASK_COUNT", "3"),
         ("SLURM_ARRAY_TASK_MIN", "1"),
     ];
-    let r = compare_in(&dir, &strs(&with(&tiny, &["--shard", "auto", "--out", "x.json"])), &offset);
+    let r = compare_in(
+        &dir,
+        &strs(&with(&tiny, &["--shard", "auto", "--out", "x.json"])),
+        &offset,
+    );
     assert_bad_input(&r, &["SLURM_ARRAY_TASK_MIN=1", "--array=0-2"]);
     let r = compare_in(
         &dir,
@@ -305,7 +363,11 @@ fn shard_auto_reads_slurm_and_kubernetes_indices() {
         &[("JOB_COMPLETION_INDEX", "0")],
     );
     assert_bad_input(&r, &["RIDESIM_SHARD_COUNT"]);
-    let r = compare_in(&dir, &strs(&with(&tiny, &["--shard", "auto", "--out", "x.json"])), &[]);
+    let r = compare_in(
+        &dir,
+        &strs(&with(&tiny, &["--shard", "auto", "--out", "x.json"])),
+        &[],
+    );
     assert_bad_input(
         &r,
         &[
@@ -338,7 +400,10 @@ fn bad_shards_and_bad_merges_are_refused_naming_the_shard_and_the_run() {
     for k in 0..3 {
         shard(&dir, &tiny, k, 3, &format!("{k}-of-3.json"));
     }
-    let other: Vec<&str> = tiny.iter().map(|a| if *a == "1,2" { "1,3" } else { a }).collect();
+    let other: Vec<&str> = tiny
+        .iter()
+        .map(|a| if *a == "1,2" { "1,3" } else { a })
+        .collect();
     shard(&dir, &other, 1, 3, "other-1-of-3.json");
     let merge = |shards: &[&str]| {
         let mut a = vec!["merge"];
@@ -360,27 +425,54 @@ fn bad_shards_and_bad_merges_are_refused_naming_the_shard_and_the_run() {
     );
     // Duplicate: a copy of shard 1.
     std::fs::copy(dir.join("1-of-3.json"), dir.join("copy-1-of-3.json")).unwrap();
-    let r = merge(&["0-of-3.json", "1-of-3.json", "2-of-3.json", "copy-1-of-3.json"]);
-    assert_bad_input(&r, &["shard copy-1-of-3.json: ", &what, "is also in 1-of-3.json"]);
+    let r = merge(&[
+        "0-of-3.json",
+        "1-of-3.json",
+        "2-of-3.json",
+        "copy-1-of-3.json",
+    ]);
+    assert_bad_input(
+        &r,
+        &["shard copy-1-of-3.json: ", &what, "is also in 1-of-3.json"],
+    );
     // Missing: shard 1 not given.
     let r = merge(&["2-of-3.json", "0-of-3.json"]);
     assert_bad_input(&r, &[&what, "is in no shard; shards given: 0,2 of 3"]);
     // Another sweep (other seeds).
     let r = merge(&["0-of-3.json", "other-1-of-3.json", "2-of-3.json"]);
-    assert_bad_input(&r, &["shard other-1-of-3.json", "another sweep than 0-of-3.json", "seeds"]);
+    assert_bad_input(
+        &r,
+        &[
+            "shard other-1-of-3.json",
+            "another sweep than 0-of-3.json",
+            "seeds",
+        ],
+    );
     // Another format version, another ridesim version, another format, not JSON, truncated.
     let text = std::fs::read_to_string(dir.join("2-of-3.json")).unwrap();
     let edit = |name: &str, from: &str, to: &str| {
         assert!(text.contains(from));
         std::fs::write(dir.join(name), text.replacen(from, to, 1)).unwrap();
     };
-    edit("v99.json", "\"format_version\": 1", "\"format_version\": 99");
+    edit(
+        "v99.json",
+        "\"format_version\": 1",
+        "\"format_version\": 99",
+    );
     let r = merge(&["0-of-3.json", "1-of-3.json", "v99.json"]);
     assert_bad_input(&r, &["shard v99.json", "version 99"]);
-    edit("old.json", "\"ridesim_version\": \"", "\"ridesim_version\": \"0.0.1-");
+    edit(
+        "old.json",
+        "\"ridesim_version\": \"",
+        "\"ridesim_version\": \"0.0.1-",
+    );
     let r = merge(&["0-of-3.json", "1-of-3.json", "old.json"]);
     assert_bad_input(&r, &["shard old.json", "written by ridesim 0.0.1-"]);
-    edit("fmt.json", "\"format\": \"ridesim-shard\"", "\"format\": \"something-else\"");
+    edit(
+        "fmt.json",
+        "\"format\": \"ridesim-shard\"",
+        "\"format\": \"something-else\"",
+    );
     let r = merge(&["0-of-3.json", "1-of-3.json", "fmt.json"]);
     assert_bad_input(&r, &["shard fmt.json", "something-else"]);
     std::fs::write(dir.join("junk.json"), "this is not JSON").unwrap();
@@ -395,7 +487,10 @@ fn bad_shards_and_bad_merges_are_refused_naming_the_shard_and_the_run() {
     assert_bad_input(&r, &["shard edited.json", "digest"]);
     // A road digest that differs for the same road realisation.
     let s2: Value = serde_json::from_str(&text).unwrap();
-    let digest = s2["runs"][0]["row"]["road_digest"].as_str().unwrap().to_string();
+    let digest = s2["runs"][0]["row"]["road_digest"]
+        .as_str()
+        .unwrap()
+        .to_string();
     edit("road.json", &digest, "0123456789abcdef");
     let r = merge(&["0-of-3.json", "1-of-3.json", "road.json"]);
     if r.code == 2 && r.stderr.contains("road digest") {
@@ -416,20 +511,38 @@ fn bad_shards_and_bad_merges_are_refused_naming_the_shard_and_the_run() {
         ("0/0", "at least 1"),
         ("x", "K/N"),
     ] {
-        let r = compare_in(&dir, &strs(&with(&tiny, &["--shard", bad, "--out", "new.json"])), &[]);
+        let r = compare_in(
+            &dir,
+            &strs(&with(&tiny, &["--shard", bad, "--out", "new.json"])),
+            &[],
+        );
         assert_bad_input(&r, &["--shard", needle]);
         assert!(!dir.join("new.json").exists());
     }
     let before = std::fs::read(dir.join("0-of-3.json")).unwrap();
-    let r = compare_in(&dir, &strs(&with(&tiny, &["--shard", "0/3", "--out", "0-of-3.json"])), &[]);
+    let r = compare_in(
+        &dir,
+        &strs(&with(&tiny, &["--shard", "0/3", "--out", "0-of-3.json"])),
+        &[],
+    );
     assert_bad_input(&r, &["0-of-3.json", "already exists", "--force"]);
     assert_eq!(std::fs::read(dir.join("0-of-3.json")).unwrap(), before);
-    let r = compare_in(&dir, &strs(&with(&tiny, &["--shard", "0/3", "--mcap", "--out", "m.json"])), &[]);
+    let r = compare_in(
+        &dir,
+        &strs(&with(
+            &tiny,
+            &["--shard", "0/3", "--mcap", "--out", "m.json"],
+        )),
+        &[],
+    );
     assert_bad_input(&r, &["--mcap with --shard"]);
     // --force replaces a shard file, with the same content (deterministic).
     ok(compare_in(
         &dir,
-        &strs(&with(&tiny, &["--shard", "0/3", "--out", "0-of-3.json", "--force", "-q"])),
+        &strs(&with(
+            &tiny,
+            &["--shard", "0/3", "--out", "0-of-3.json", "--force", "-q"],
+        )),
         &[],
     ));
     let after: Value =

@@ -10,8 +10,8 @@ use anyhow::{Result, bail};
 use clap::{Args, Subcommand};
 use ridesim_road::Iso8608Class;
 use ridesim_sim::output::{AtomicFile, StagedDir};
-use ridesim_sim::shard::{parse_shard, shard_from_env, with_option};
 use ridesim_sim::report::{ReportOptions, shell_join, write_report_with};
+use ridesim_sim::shard::{parse_shard, shard_from_env, with_option};
 use ridesim_sim::{
     CancelToken, RoadSource, SimError, Study, StudyOptions, StudyRoad, select_models,
 };
@@ -289,7 +289,9 @@ fn run_shard(args: &CompareArgs, shard: &str, cancel: &CancelToken) -> Result<()
         .clone()
         .unwrap_or_else(|| PathBuf::from(format!("ridesim-shard-{k}-of-{n}.json")));
     if crate::out::is_stdout(&out) {
-        bail!("--out - with --shard: a shard is written to a file that merge reads; give a file name");
+        bail!(
+            "--out - with --shard: a shard is written to a file that merge reads; give a file name"
+        );
     }
     let study = study(args)?;
     let inputs = super::common::input_files(

@@ -248,7 +248,10 @@ impl StudySpec {
         check(self.roads != other.roads, "roads");
         check(self.speeds_kmh != other.speeds_kmh, "speeds");
         check(self.seeds != other.seeds, "seeds");
-        check(self.length_m.to_bits() != other.length_m.to_bits(), "length");
+        check(
+            self.length_m.to_bits() != other.length_m.to_bits(),
+            "length",
+        );
         check(self.settings != other.settings, "solver settings");
         if d.is_empty() {
             "settings".into()
@@ -455,10 +458,7 @@ pub fn shard_from_env(var: impl Fn(&str) -> Option<String>) -> SimResult<(usize,
         match var(name) {
             None => Ok(None),
             Some(v) => v.trim().parse().map(Some).map_err(|_| {
-                SimError::invalid(
-                    "shard",
-                    format!("auto: {name}={v:?} is not a whole number"),
-                )
+                SimError::invalid("shard", format!("auto: {name}={v:?} is not a whole number"))
             }),
         }
     };
@@ -813,10 +813,11 @@ pub fn merge(shards: &[(String, ShardFile)]) -> SimResult<Merged> {
             )));
         }
     }
-    let study = s0
-        .settings
-        .to_study()
-        .map_err(|e| bad(format!("shard {ref0}: its settings do not make a study: {e}")))?;
+    let study = s0.settings.to_study().map_err(|e| {
+        bad(format!(
+            "shard {ref0}: its settings do not make a study: {e}"
+        ))
+    })?;
     let slots = study.slots();
     let total = slots.len();
     let total_cells = study
@@ -1064,7 +1065,8 @@ mod tests {
     fn small() -> Study {
         let mut s = Study::paper_default();
         // Two rungs with different road bands: different realisations on the same seed.
-        s.models.retain(|m| m.name == "paper" || m.name == "realistic");
+        s.models
+            .retain(|m| m.name == "paper" || m.name == "realistic");
         assert_eq!(s.models.len(), 2);
         s.cases.truncate(2);
         s.roads = vec![
@@ -1121,7 +1123,9 @@ mod tests {
         let p = TwoTrackProfile::new(
             0.05,
             (0..4000).map(|i| 1e-3 * (0.37 * i as f64).sin()).collect(),
-            (0..4000).map(|i| 1e-3 * (0.29 * i as f64).cos() / 3.0).collect(),
+            (0..4000)
+                .map(|i| 1e-3 * (0.29 * i as f64).cos() / 3.0)
+                .collect(),
         )
         .unwrap();
         s.roads.push(StudyRoad {
@@ -1159,7 +1163,7 @@ mod tests {
             f64::MIN_POSITIVE,
             5e-324,
             f64::MAX,
-            0.6931471805599453,
+            std::f64::consts::LN_2 * 1.000_000_1,
             9007199254740993.0,
         ];
         let mut v: Vec<f64> = xs.to_vec();
@@ -1211,7 +1215,17 @@ mod tests {
     #[test]
     fn shard_arguments_and_environments() {
         assert_eq!(parse_shard("2/4").unwrap(), (2, 4));
-        for bad in ["4/4", "0/0", "x", "1", "-1/4", "1/4/2", "", "0/100001", "0/99999999999999999999"] {
+        for bad in [
+            "4/4",
+            "0/0",
+            "x",
+            "1",
+            "-1/4",
+            "1/4/2",
+            "",
+            "0/100001",
+            "0/99999999999999999999",
+        ] {
             assert!(parse_shard(bad).is_err(), "{bad}");
         }
         let env = |pairs: &[(&str, &str)]| {
@@ -1221,7 +1235,10 @@ mod tests {
                 .collect();
             move |k: &str| m.get(k).cloned()
         };
-        let slurm = [("SLURM_ARRAY_TASK_ID", "3"), ("SLURM_ARRAY_TASK_COUNT", "8")];
+        let slurm = [
+            ("SLURM_ARRAY_TASK_ID", "3"),
+            ("SLURM_ARRAY_TASK_COUNT", "8"),
+        ];
         assert_eq!(shard_from_env(env(&slurm)).unwrap(), (3, 8));
         let full = [
             ("SLURM_ARRAY_TASK_ID", "3"),
@@ -1265,9 +1282,17 @@ mod tests {
 
     #[test]
     fn command_line_options_are_removed_and_replaced() {
-        let a: Vec<String> = ["ridesim", "compare", "--shard", "1/4", "--out=x.json", "--seeds", "1"]
-            .map(String::from)
-            .to_vec();
+        let a: Vec<String> = [
+            "ridesim",
+            "compare",
+            "--shard",
+            "1/4",
+            "--out=x.json",
+            "--seeds",
+            "1",
+        ]
+        .map(String::from)
+        .to_vec();
         assert_eq!(
             without_option(&a, "--shard"),
             ["ridesim", "compare", "--out=x.json", "--seeds", "1"]
@@ -1276,8 +1301,13 @@ mod tests {
             with_option(&without_option(&a, "--shard"), "--out", "rep"),
             ["ridesim", "compare", "--out=rep", "--seeds", "1"]
         );
-        let b: Vec<String> = ["ridesim", "compare", "--out", "x.json", "-q"].map(String::from).to_vec();
-        assert_eq!(with_option(&b, "--out", "rep"), ["ridesim", "compare", "--out", "rep", "-q"]);
+        let b: Vec<String> = ["ridesim", "compare", "--out", "x.json", "-q"]
+            .map(String::from)
+            .to_vec();
+        assert_eq!(
+            with_option(&b, "--out", "rep"),
+            ["ridesim", "compare", "--out", "rep", "-q"]
+        );
         assert_eq!(
             with_option(&b[..2], "--out", "rep"),
             ["ridesim", "compare", "--out", "rep"]

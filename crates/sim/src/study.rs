@@ -448,16 +448,21 @@ impl Study {
         for (i, &t) in template_of.iter().enumerate() {
             needed[t] |= wanted(i);
         }
-        let resolve = |(t, &i): (usize, &usize)| -> SimResult<(Option<DriveSummary>, Option<RoadSpec>)> {
-            if cancelled() {
-                return Err(SimError::Cancelled);
-            }
-            let d = self.drive(&slots[i])?;
-            let spectral = if needed[t] { d.spectral() } else { None };
-            Ok((spectral, d.road.spec().cloned()))
-        };
+        let resolve =
+            |(t, &i): (usize, &usize)| -> SimResult<(Option<DriveSummary>, Option<RoadSpec>)> {
+                if cancelled() {
+                    return Err(SimError::Cancelled);
+                }
+                let d = self.drive(&slots[i])?;
+                let spectral = if needed[t] { d.spectral() } else { None };
+                Ok((spectral, d.road.spec().cloned()))
+            };
         let resolved: Vec<(Option<DriveSummary>, Option<RoadSpec>)> = if options.serial {
-            templates.iter().enumerate().map(resolve).collect::<SimResult<_>>()?
+            templates
+                .iter()
+                .enumerate()
+                .map(resolve)
+                .collect::<SimResult<_>>()?
         } else {
             templates
                 .par_iter()
@@ -490,7 +495,12 @@ impl Study {
         // sweep (a shard that lacks that run still drives the same road).
         let groups: Vec<(usize, Vec<usize>)> = groups
             .into_iter()
-            .map(|g| (g[0], g.into_iter().filter(|&i| wanted(i)).collect::<Vec<_>>()))
+            .map(|g| {
+                (
+                    g[0],
+                    g.into_iter().filter(|&i| wanted(i)).collect::<Vec<_>>(),
+                )
+            })
             .filter(|(_, g)| !g.is_empty())
             .collect();
         let done = std::sync::atomic::AtomicUsize::new(0);
