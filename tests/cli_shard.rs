@@ -493,14 +493,14 @@ fn bad_shards_and_bad_merges_are_refused_naming_the_shard_and_the_run() {
         .to_string();
     edit("road.json", &digest, "0123456789abcdef");
     let r = merge(&["0-of-3.json", "1-of-3.json", "road.json"]);
-    if r.code == 2 && r.stderr.contains("road digest") {
-        assert_bad_input(&r, &["shard ", "road digest 0123456789abcdef"]);
-    } else {
-        // Shard 2's runs drive a realisation no other shard drove: the edit is undetectable
-        // across shards, and the merge must not have failed for another reason.
-        assert_eq!(r.code, 0, "{}", r.stderr);
-        std::fs::remove_dir_all(dir.join("out")).unwrap();
-    }
+    // Shard 2's run (S9, seed 1) shares its realisation with shard 0's run 0 (S1, seed 1).
+    assert_bad_input(
+        &r,
+        &[
+            "shard road.json: run 2 (S9, class C, 60 km/h, seed 1, model paper) drove road digest 0123456789abcdef",
+            "run 0 (S1, class C, 60 km/h, seed 1, model paper) in 0-of-3.json",
+        ],
+    );
     let r = merge(&["0-of-3.json", "1-of-3.json", "2-of-3.json", "--out", "-"]);
     assert_eq!(r.code, 2, "{}", r.stderr);
     let r = compare_in(&dir, &["merge", "0-of-3.json", "--out", "-"], &[]);
