@@ -688,14 +688,22 @@ impl ShardFile {
             what: format!("shard {what}"),
             message,
         };
-        let value: serde_json::Value = serde_json::from_str(text).map_err(|e| {
+        /// The tag and version, read first (the rest is skipped, not held in memory).
+        #[derive(Deserialize)]
+        struct Head {
+            format: Option<serde_json::Value>,
+            format_version: Option<serde_json::Value>,
+        }
+        let head: Head = serde_json::from_str(text).map_err(|e| {
             if e.is_eof() {
                 err(format!("the JSON ends early (a truncated file?): {e}"))
+            } else if e.is_data() {
+                err(format!("not a ridesim shard file: {e}"))
             } else {
                 err(format!("not a JSON document: {e}"))
             }
         })?;
-        match value.get("format").and_then(|f| f.as_str()) {
+        match head.format.as_ref().and_then(|f| f.as_str()) {
             Some(SHARD_FORMAT) => {}
             Some(f) => {
                 return Err(err(format!(
@@ -708,7 +716,7 @@ impl ShardFile {
                 )));
             }
         }
-        match value.get("format_version").and_then(|f| f.as_u64()) {
+        match head.format_version.as_ref().and_then(|f| f.as_u64()) {
             Some(v) if v == u64::from(SHARD_FORMAT_VERSION) => {}
             v => {
                 return Err(err(format!(
@@ -717,7 +725,7 @@ impl ShardFile {
                 )));
             }
         }
-        serde_json::from_value(value).map_err(|e| err(format!("invalid shard file: {e}")))
+        serde_json::from_str(text).map_err(|e| err(format!("invalid shard file: {e}")))
     }
 
     /// Reads a shard file.
