@@ -189,7 +189,11 @@ pub fn study(args: &CompareArgs) -> Result<Study> {
         length_m: args.length_m,
         settings: args.sim.settings(),
     };
-    study.check()?;
+    if args.shard.is_some() {
+        study.check_sweep()?;
+    } else {
+        study.check()?;
+    }
     Ok(study)
 }
 

@@ -56,9 +56,9 @@ pub const SHARD_FORMAT: &str = "ridesim-shard";
 /// The version of the shard file format this build reads and writes.
 pub const SHARD_FORMAT_VERSION: u32 = 1;
 
-/// Largest shard count N: as many as a study may have runs ([`crate::study::MAX_RUNS`]); more
-/// shards could only be empty.
-pub const MAX_SHARDS: usize = crate::study::MAX_RUNS;
+/// Largest shard count N (100 000, far above any scheduler's array limit: Slurm's default
+/// `MaxArraySize` is 1001).
+pub const MAX_SHARDS: usize = 100_000;
 
 /// A tire set of a [`StudySpec`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -231,7 +231,7 @@ impl StudySpec {
             #[allow(clippy::clone_on_copy)]
             settings: self.settings.clone(),
         };
-        study.check()?;
+        study.check_sweep()?;
         Ok(study)
     }
 
@@ -336,7 +336,7 @@ impl Study {
                 format!("count N must be 1..={MAX_SHARDS}, got {n}"),
             ));
         }
-        self.check()?;
+        self.check_sweep()?;
         let slots = self.slots();
         // The runs of one (model, case, road, speed) differ only in the seed and share one
         // spectral expectation: they stay together (computed once), unless there are too few
@@ -429,7 +429,7 @@ fn check_shard(k: usize, n: usize, given: &str) -> SimResult<(usize, usize)> {
     if n > MAX_SHARDS {
         return Err(SimError::invalid(
             "shard",
-            format!("`{given}`: the count N must be at most {MAX_SHARDS} (a study's most runs)"),
+            format!("`{given}`: the count N must be at most {MAX_SHARDS}"),
         ));
     }
     if k >= n {
@@ -1123,6 +1123,27 @@ mod tests {
             );
             assert!(imbalance <= bound, "N = {n}: {imbalance}");
         }
+    }
+
+    #[test]
+    fn a_sweep_beyond_one_study_plans_into_shards() {
+        // docs/cluster.md's example: 100x the paper's sweep (300 seeds, 270 000 runs) is more
+        // than one process accepts but plans into 64 shards of about 4200 runs each.
+        let mut s = Study::paper_default();
+        s.seeds = (1..=300).collect();
+        assert_eq!(s.run_count(), 270_000);
+        assert!(s.check().is_err());
+        let plan = s.shard_plan(64).unwrap();
+        let sizes: Vec<usize> = plan.runs.iter().map(Vec::len).collect();
+        assert_eq!(sizes.iter().sum::<usize>(), 270_000);
+        assert!(sizes.iter().all(|&k| k <= crate::study::MAX_RUNS), "{sizes:?}");
+        // 900 units of 300 runs over 64 shards (14 each): measured max/mean 1.0217.
+        assert!(plan.imbalance() < 1.05, "{}", plan.imbalance());
+        // Beyond the sweep limit: refused, naming the limit.
+        s.seeds = (1..=3704).collect();
+        assert!(s.run_count() > crate::study::MAX_SWEEP_RUNS);
+        let e = s.shard_plan(64).unwrap_err().to_string();
+        assert!(e.contains("more than the 1000000"), "{e}");
     }
 
     #[test]

@@ -26,6 +26,11 @@ use std::time::Instant;
 /// are split into studies.
 pub const MAX_RUNS: usize = 100_000;
 
+/// Largest number of runs of a sweep split into shards ([`crate::shard`]): each shard runs at
+/// most [`MAX_RUNS`] of them, and the merge holds them all (about 7.5 GB of memory and 4.5 GB of
+/// summary.json at this limit).
+pub const MAX_SWEEP_RUNS: usize = 1_000_000;
+
 /// A tire set of a study: a label (`S1`..`S12` for the paper's scenarios, `C1`.. for custom
 /// sets) and the case.
 #[derive(Clone, Debug)]
@@ -130,8 +135,23 @@ impl Study {
     /// Checks the lists and values (before any work).
     ///
     /// # Errors
-    /// Empty lists, a speed or length ≤ 0, duplicate labels, too many runs.
+    /// Empty lists, a speed or length ≤ 0, duplicate labels, more than [`MAX_RUNS`] runs.
     pub fn check(&self) -> SimResult<()> {
+        self.check_within(
+            MAX_RUNS,
+            "one study accepts: split it into shards (`--shard K/N`, docs/cluster.md)",
+        )
+    }
+
+    /// [`Study::check`] for a sweep split into shards: up to [`MAX_SWEEP_RUNS`] runs.
+    ///
+    /// # Errors
+    /// As [`Study::check`], with the larger limit.
+    pub fn check_sweep(&self) -> SimResult<()> {
+        self.check_within(MAX_SWEEP_RUNS, "a sweep split into shards accepts")
+    }
+
+    fn check_within(&self, limit: usize, what: &str) -> SimResult<()> {
         if self.models.is_empty() {
             return Err(SimError::invalid(
                 "models",
@@ -194,9 +214,9 @@ impl Study {
             }
         }
         let n = self.run_count();
-        if n > MAX_RUNS {
+        if n > limit {
             return Err(SimError::Inconsistent(format!(
-                "the study has {n} runs, more than the {MAX_RUNS} one study accepts: split it"
+                "the study has {n} runs, more than the {limit} {what}"
             )));
         }
         Ok(())
@@ -425,7 +445,19 @@ impl Study {
     /// for `None`).
     fn run_part(&self, selected: Option<&[bool]>, options: &StudyOptions) -> SimResult<StudyPart> {
         let start = Instant::now();
-        self.check()?;
+        match selected {
+            None => self.check()?,
+            Some(sel) => {
+                self.check_sweep()?;
+                let k = sel.iter().filter(|&&x| x).count();
+                if k > MAX_RUNS {
+                    return Err(SimError::Inconsistent(format!(
+                        "a part of {k} runs is more than the {MAX_RUNS} one process runs: \
+                         use more shards"
+                    )));
+                }
+            }
+        }
         let cancelled = || options.cancel.is_some_and(CancelToken::is_cancelled);
         let slots = self.slots();
         let wanted = |i: usize| selected.is_none_or(|s| s[i]);
