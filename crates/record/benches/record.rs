@@ -1,7 +1,10 @@
 //! Recording throughput: messages/s and MB/s of a synthetic 1 kHz drive written to memory
-//! (signals at every step, 3D topics at 50 Hz, as `ridesim drive --mcap` does by default).
+//! (signals at every step, as `ridesim drive --mcap --record-rate-hz full` does; 3D topics at
+//! about 60 Hz).
 //!
-//! `cargo bench -p ridesim-record --bench record`
+//! `cargo bench -p ridesim-record --bench record` prints each variant's best of 10 runs
+//! (`RIDESIM_BENCH_BEST_OF=N`; on a shared machine the fastest run is the least disturbed one),
+//! then runs criterion (skipped with `RIDESIM_BENCH_BEST_ONLY=1`).
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use ridesim_model::{Corners, Wheel};
@@ -86,6 +89,15 @@ fn record(options: &RecorderOptions) -> (u64, usize) {
 fn bench(c: &mut Criterion) {
     let variants = [
         ("zstd1", RecorderOptions::new()),
+        // The recorder before the background writer: everything on the caller's thread,
+        // single-threaded zstd, 1 MiB chunks.
+        (
+            "zstd1_inline_1mib",
+            RecorderOptions::new()
+                .background_writer(false)
+                .compression_threads(0)
+                .chunk_size_bytes(1 << 20),
+        ),
         ("zstd3", RecorderOptions::new().compression_level(3)),
         ("lz4", RecorderOptions::new().compression(Compression::Lz4)),
         (
@@ -101,6 +113,37 @@ fn bench(c: &mut Criterion) {
             "{name}: {n} messages, {bytes} bytes ({:.1} B/message)",
             bytes as f64 / n as f64
         );
+    }
+    // Best of N runs: on a shared machine the fastest run is the least disturbed one.
+    let runs: usize = std::env::var("RIDESIM_BENCH_BEST_OF")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(10);
+    // `RIDESIM_BENCH_ONLY=NAME` keeps one variant (for CPU-time measurements of it alone).
+    let only = std::env::var("RIDESIM_BENCH_ONLY").ok();
+    let variants: Vec<_> = variants
+        .iter()
+        .filter(|(n, _)| only.as_deref().is_none_or(|o| o == *n))
+        .cloned()
+        .collect();
+    // Variants interleaved run by run, so that they share the same disturbances.
+    let mut best = vec![f64::INFINITY; variants.len()];
+    for _ in 0..runs {
+        for (i, (_, opts)) in variants.iter().enumerate() {
+            let t = std::time::Instant::now();
+            black_box(record(opts));
+            best[i] = best[i].min(t.elapsed().as_secs_f64());
+        }
+    }
+    for ((name, _), best) in variants.iter().zip(best) {
+        eprintln!(
+            "{name}: best of {runs}: {:.1} ms, {:.0} k messages/s",
+            best * 1e3,
+            messages as f64 / best / 1e3
+        );
+    }
+    if std::env::var_os("RIDESIM_BENCH_BEST_ONLY").is_some() {
+        return;
     }
     let mut g = c.benchmark_group("record_10s_1khz");
     g.sample_size(10);

@@ -1,9 +1,9 @@
 //! A minimal JSON writer into a reused `Vec<u8>`: no allocation per message once the buffer has
-//! grown, shortest round-trip number formatting (ryu), and a hard refusal of NaN and ±Inf, which
-//! `serde_json` would silently write as `null`.
+//! grown, shortest round-trip number formatting (`zmij`, the Schubfach/yy successor of ryu that
+//! serde_json itself uses: about twice as fast as ryu, same shortest digits), integers with
+//! `itoa`, and a hard refusal of NaN and ±Inf, which `serde_json` would silently write as `null`.
 
 use crate::error::{RecordError, RecordResult};
-use std::io::Write as _;
 
 /// Writes one JSON document into `out`. Keys are `&'static str` known to need no escaping.
 pub(crate) struct Json<'a> {
@@ -12,7 +12,8 @@ pub(crate) struct Json<'a> {
     comma: bool,
     topic: &'static str,
     log_time_ns: u64,
-    num: ryu::Buffer,
+    num: zmij::Buffer,
+    int: itoa::Buffer,
 }
 
 impl<'a> Json<'a> {
@@ -24,7 +25,8 @@ impl<'a> Json<'a> {
             comma: false,
             topic,
             log_time_ns,
-            num: ryu::Buffer::new(),
+            num: zmij::Buffer::new(),
+            int: itoa::Buffer::new(),
         }
     }
 
@@ -108,7 +110,8 @@ impl<'a> Json<'a> {
     }
 
     fn write_num(&mut self, v: f64) {
-        // Integral values print as "3.0" with ryu; keep that (valid JSON, a JSON number).
+        // The shortest digits that parse back to the same f64 (integral values may print as
+        // "3.0" or "3": both are JSON numbers).
         // Normalise -0.0 to 0.0 so equal states give equal bytes.
         let v = if v == 0.0 { 0.0 } else { v };
         self.out
@@ -118,7 +121,7 @@ impl<'a> Json<'a> {
     /// `"key":<integer>`
     pub(crate) fn uint(&mut self, key: &'static str, v: u64) {
         self.key(key);
-        let _ = write!(self.out, "{v}");
+        self.out.extend_from_slice(self.int.format(v).as_bytes());
     }
 
     /// `"key":true|false`
@@ -230,5 +233,46 @@ mod tests {
         assert!(err.to_string().contains("`x`"), "{err}");
         let err = j.num("y", f64::INFINITY).unwrap_err();
         assert!(err.to_string().contains("inf"), "{err}");
+    }
+
+    /// Every recorded number parses back to the same f64 bits (shortest round-trip digits, not
+    /// fewer): across magnitudes, signs, subnormals and the extremes.
+    #[test]
+    fn numbers_round_trip_exactly() {
+        let mut state = 0x9E37_79B9_7F4A_7C15_u64;
+        let mut values = vec![
+            0.0,
+            1.0,
+            -1.0,
+            0.1,
+            1.0 / 3.0,
+            f64::MIN_POSITIVE,
+            5e-324,
+            f64::MAX,
+            f64::MIN,
+            1e16,
+            123_456_789.0,
+            3000.25,
+        ];
+        for _ in 0..20_000 {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            let v = f64::from_bits(state);
+            if v.is_finite() {
+                values.push(v);
+            }
+        }
+        let mut buf = Vec::new();
+        for v in values {
+            let mut j = Json::new(&mut buf, "/t", 5);
+            j.write_num(v);
+            let text = std::str::from_utf8(&buf).unwrap();
+            let back: f64 = text.parse().unwrap();
+            let want = if v == 0.0 { 0.0 } else { v };
+            assert_eq!(back.to_bits(), want.to_bits(), "{v:e} written as {text}");
+            let parsed: serde_json::Value = serde_json::from_str(text).unwrap();
+            assert!(parsed.is_number(), "{text}");
+        }
     }
 }

@@ -86,8 +86,8 @@ pub use frames::{
 };
 pub use live::{DEFAULT_LIVE_ADDR, LiveServer, parse_live_addr};
 pub use recorder::{
-    BASE_TIME_NS, Compression, FileRecorder, FileWriter, LIBRARY, LimitedWriter, RecordStats,
-    Recorder, RecorderOptions, temp_path_for,
+    BASE_TIME_NS, BATCHES_IN_FLIGHT, Compression, DEFAULT_CHUNK_SIZE_BYTES, FileRecorder,
+    FileWriter, LIBRARY, LimitedWriter, RecordStats, Recorder, RecorderOptions, temp_path_for,
 };
 pub use schemas::{
     MESSAGE_ENCODING, SCHEMA_ENCODING, SCHEMAS, TOPIC_BODY, TOPIC_SCENE, TOPIC_TF, TOPICS,

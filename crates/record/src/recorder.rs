@@ -12,6 +12,8 @@ use std::collections::BTreeMap;
 use std::fs::{self, File};
 use std::io::{self, BufWriter, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
+use std::sync::mpsc::{self, Receiver, Sender, SyncSender};
+use std::thread::JoinHandle;
 
 /// Log time of the first step (simulation time 0): 1 s, so that no message has log time 0.
 pub const BASE_TIME_NS: u64 = 1_000_000_000;
@@ -35,6 +37,10 @@ pub enum Compression {
     None,
 }
 
+/// Default uncompressed chunk size, bytes: 4 MiB, two zstd jobs of 2 MiB per chunk (so one
+/// compresses while the other fills); about 9 s of a drive at the default rates, 2 s at 1 kHz.
+pub const DEFAULT_CHUNK_SIZE_BYTES: u64 = 4 * 1024 * 1024;
+
 /// Recorder options (builder).
 #[derive(Clone, Debug, PartialEq)]
 #[must_use = "builder methods return the updated builder"]
@@ -42,6 +48,8 @@ pub struct RecorderOptions {
     compression: Compression,
     chunk_size_bytes: u64,
     compression_level: u32,
+    compression_threads: u32,
+    background_writer: bool,
     byte_limit: Option<u64>,
 }
 
@@ -49,15 +57,18 @@ impl Default for RecorderOptions {
     fn default() -> Self {
         RecorderOptions {
             compression: Compression::Zstd,
-            chunk_size_bytes: 1024 * 1024,
+            chunk_size_bytes: DEFAULT_CHUNK_SIZE_BYTES,
             compression_level: 1,
+            compression_threads: 1,
+            background_writer: true,
             byte_limit: None,
         }
     }
 }
 
 impl RecorderOptions {
-    /// zstd level 1, 1 MiB chunks, no size limit.
+    /// zstd level 1 with one zstd worker, 4 MiB chunks, a background writer thread, no size
+    /// limit.
     pub fn new() -> Self {
         Self::default()
     }
@@ -75,7 +86,26 @@ impl RecorderOptions {
         self
     }
 
-    /// Uncompressed size at which a chunk is closed, bytes (default 1 MiB).
+    /// zstd's own worker threads (default 1; 0 = zstd compresses on the thread that writes the
+    /// chunk). zstd cuts a chunk into jobs of 2 MiB at level 1 and compresses each on a worker
+    /// while the writer fills the next, so with the default 4 MiB chunks the compression of
+    /// one half of a chunk overlaps the writing of the other. zstd's output depends on whether
+    /// it has workers but not on how many or on timing: a fixed count gives the same bytes on
+    /// every machine.
+    pub fn compression_threads(mut self, n: u32) -> Self {
+        self.compression_threads = n;
+        self
+    }
+
+    /// Whether the `mcap` writer and zstd run on a writer thread of their own (default true),
+    /// in parallel with the encoding of the next messages; the file is byte-identical either way.
+    pub fn background_writer(mut self, on: bool) -> Self {
+        self.background_writer = on;
+        self
+    }
+
+    /// Uncompressed size at which a chunk is closed, bytes (default
+    /// [`DEFAULT_CHUNK_SIZE_BYTES`]).
     pub fn chunk_size_bytes(mut self, bytes: u64) -> Self {
         self.chunk_size_bytes = bytes.max(1);
         self
@@ -112,10 +142,18 @@ pub struct RecordStats {
 /// Writes one drive as an MCAP file: chunked (zstd), indexed, with schemas, channels and
 /// statistics repeated in the summary. Messages are JSON encoded into one reused buffer.
 ///
+/// By default ([`RecorderOptions::background_writer`]) the `mcap` writer (records, indexes,
+/// CRCs and zstd, about two thirds of the cost of a message) runs on a writer thread of its own:
+/// the caller's thread encodes the JSON into a batch of about 64 KiB, hands the batch over a
+/// bounded channel (at most [`BATCHES_IN_FLIGHT`] batches queued, so memory stays bounded) and
+/// goes on with the next step, while the writer thread writes the previous batch. Messages,
+/// metadata and attachments keep their order, so the bytes are exactly those of the inline
+/// writer. An error of the writer thread (a full disk) is returned by the next call.
+///
 /// Call [`Recorder::finish`] and handle its error: dropping a recorder without it leaves an
 /// unfinished file.
-pub struct Recorder<W: Write + Seek> {
-    writer: mcap::Writer<W>,
+pub struct Recorder<W: Write + Seek + Send + 'static> {
+    sink: Sink<W>,
     /// Channel id of each topic, by [`Topic::index`].
     channels: [u16; 7],
     /// Last sequence number of each topic, by [`Topic::index`].
@@ -123,7 +161,199 @@ pub struct Recorder<W: Write + Seek> {
     encoder: MessageEncoder,
 }
 
-impl<W: Write + Seek> Recorder<W> {
+/// Batches queued for the writer thread at most (each about [`BATCH_BYTES`] of JSON).
+pub const BATCHES_IN_FLIGHT: usize = 32;
+/// JSON bytes at which a batch is handed to the writer thread.
+const BATCH_BYTES: usize = 64 * 1024;
+
+/// Messages encoded but not yet written: their bytes back to back, and each one's header and end.
+#[derive(Default)]
+struct Batch {
+    data: Vec<u8>,
+    messages: Vec<(MessageHeader, usize)>,
+}
+
+impl Batch {
+    fn with_capacity() -> Self {
+        Batch {
+            data: Vec::with_capacity(BATCH_BYTES + 16 * 1024),
+            messages: Vec::with_capacity(512),
+        }
+    }
+
+    fn write_to<W: Write + Seek>(&self, writer: &mut mcap::Writer<W>) -> mcap::McapResult<()> {
+        let mut start = 0;
+        for (header, end) in &self.messages {
+            writer.write_to_known_channel(header, &self.data[start..*end])?;
+            start = *end;
+        }
+        Ok(())
+    }
+
+    fn clear(&mut self) {
+        self.data.clear();
+        self.messages.clear();
+    }
+}
+
+/// What the writer thread is asked to do, in order.
+enum Command {
+    Messages(Batch),
+    Metadata(Metadata),
+    Attachment(mcap::Attachment<'static>),
+}
+
+/// The writer thread's result: the writer and the file's summary, or the first error.
+type Finished<W> = Result<(W, mcap::Summary), mcap::McapError>;
+
+/// Where encoded messages go.
+enum Sink<W: Write + Seek + Send + 'static> {
+    /// Written on the caller's thread.
+    Inline(Box<mcap::Writer<W>>),
+    /// Batched to a writer thread.
+    Thread {
+        batch: Batch,
+        spare: Receiver<Batch>,
+        thread: WriterThread<W>,
+    },
+    /// The writer thread failed and its error was returned; nothing more is written.
+    Failed,
+}
+
+/// The writer thread and the channel to it; dropping it hangs up and waits for the thread, so
+/// that no writer thread outlives its recorder.
+struct WriterThread<W> {
+    commands: Option<SyncSender<Command>>,
+    thread: Option<JoinHandle<Finished<W>>>,
+}
+
+impl<W> WriterThread<W> {
+    /// Hangs up and returns what the thread returned (`None` if it was already joined).
+    fn join(&mut self) -> Option<Finished<W>> {
+        drop(self.commands.take());
+        match self.thread.take().map(JoinHandle::join) {
+            Some(Ok(result)) => Some(result),
+            Some(Err(panic)) => std::panic::resume_unwind(panic),
+            None => None,
+        }
+    }
+}
+
+impl<W> Drop for WriterThread<W> {
+    fn drop(&mut self) {
+        drop(self.commands.take());
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+fn writer_thread<W: Write + Seek + Send + 'static>(
+    mut writer: mcap::Writer<W>,
+    commands: Receiver<Command>,
+    spare: Sender<Batch>,
+) -> Finished<W> {
+    // Ends when the recorder hangs up: after `finish`, or when it is dropped.
+    while let Ok(command) = commands.recv() {
+        match command {
+            Command::Messages(mut batch) => {
+                batch.write_to(&mut writer)?;
+                batch.clear();
+                // The recorder may be gone already (dropped); the batch is then freed here.
+                let _ = spare.send(batch);
+            }
+            Command::Metadata(m) => writer.write_metadata(&m)?,
+            Command::Attachment(a) => writer.attach(&a)?,
+        }
+    }
+    let summary = writer.finish()?;
+    Ok((writer.into_inner(), summary))
+}
+
+impl<W: Write + Seek + Send + 'static> Sink<W> {
+    /// Hands a command to the writer thread (or runs it inline). After an error of the writer
+    /// thread, returns that error once, then errors saying that the writer already failed.
+    fn run(&mut self, command: Command) -> RecordResult<()> {
+        match self {
+            Sink::Inline(w) => {
+                match command {
+                    Command::Messages(b) => b.write_to(w)?,
+                    Command::Metadata(m) => w.write_metadata(&m)?,
+                    Command::Attachment(a) => w.attach(&a)?,
+                }
+                Ok(())
+            }
+            Sink::Thread { thread, .. } => {
+                let sent = thread
+                    .commands
+                    .as_ref()
+                    .is_some_and(|c| c.send(command).is_ok());
+                if sent { Ok(()) } else { Err(self.fail()) }
+            }
+            Sink::Failed => Err(mcap::McapError::AttemptedWriteAfterFailure.into()),
+        }
+    }
+
+    /// The writer thread has stopped on an error: join it and return the error.
+    fn fail(&mut self) -> RecordError {
+        let result = match self {
+            Sink::Thread { thread, .. } => thread.join(),
+            _ => None,
+        };
+        *self = Sink::Failed;
+        match result {
+            Some(Err(e)) => e.into(),
+            _ => mcap::McapError::AttemptedWriteAfterFailure.into(),
+        }
+    }
+
+    /// Queues the pending batch (if any messages) for the writer thread.
+    fn flush_batch(&mut self) -> RecordResult<()> {
+        let Sink::Thread { batch, spare, .. } = self else {
+            return Ok(());
+        };
+        if batch.messages.is_empty() {
+            return Ok(());
+        }
+        let next = spare.try_recv().unwrap_or_else(|_| Batch::with_capacity());
+        let full = std::mem::replace(batch, next);
+        self.run(Command::Messages(full))
+    }
+
+    /// Writes one message (into the batch, or inline).
+    fn message(&mut self, header: MessageHeader, data: &[u8]) -> RecordResult<()> {
+        match self {
+            Sink::Inline(w) => Ok(w.write_to_known_channel(&header, data)?),
+            Sink::Thread { batch, .. } => {
+                batch.data.extend_from_slice(data);
+                batch.messages.push((header, batch.data.len()));
+                if batch.data.len() >= BATCH_BYTES {
+                    self.flush_batch()?;
+                }
+                Ok(())
+            }
+            Sink::Failed => Err(mcap::McapError::AttemptedWriteAfterFailure.into()),
+        }
+    }
+
+    /// Writes what is pending and the summary; returns the writer and the summary.
+    fn finish(&mut self) -> RecordResult<(W, mcap::Summary)> {
+        self.flush_batch()?;
+        match std::mem::replace(self, Sink::Failed) {
+            Sink::Inline(mut w) => {
+                let summary = w.finish()?;
+                Ok((w.into_inner(), summary))
+            }
+            Sink::Thread { mut thread, .. } => match thread.join() {
+                Some(result) => Ok(result?),
+                None => Err(mcap::McapError::AttemptedWriteAfterFailure.into()),
+            },
+            Sink::Failed => Err(mcap::McapError::AttemptedWriteAfterFailure.into()),
+        }
+    }
+}
+
+impl<W: Write + Seek + Send + 'static> Recorder<W> {
     /// Starts a file on `w`: header, schemas and channels.
     ///
     /// # Errors
@@ -141,10 +371,10 @@ impl<W: Write + Seek> Recorder<W> {
             Compression::None => None,
         };
         // Every emit_*/repeat_* option stays at its default (indexed file, summary, statistics).
-        // Single-threaded zstd: deterministic bytes on any machine, and faster on 2 cores.
+        // A fixed zstd worker count (not the machine's CPU count): the same bytes on any machine.
         let mut writer = mcap::WriteOptions::new()
             .compression(compression)
-            .compression_threads(0)
+            .compression_threads(options.compression_threads)
             .compression_level(options.compression_level)
             .chunk_size(Some(options.chunk_size_bytes))
             .profile("")
@@ -163,8 +393,28 @@ impl<W: Write + Seek> Recorder<W> {
         for topic in Topic::ALL {
             channels[topic.index()] = channel(topic.name(), topic.schema_name())?;
         }
+        let sink = if options.background_writer {
+            let (commands, queue) = mpsc::sync_channel(BATCHES_IN_FLIGHT);
+            let (give_back, spare) = mpsc::channel();
+            let thread = std::thread::Builder::new()
+                .name("mcap-writer".into())
+                .spawn(move || writer_thread(writer, queue, give_back))
+                .map_err(|e| {
+                    RecordError::Setup(format!("cannot start the MCAP writer thread: {e}"))
+                })?;
+            Sink::Thread {
+                batch: Batch::with_capacity(),
+                spare,
+                thread: WriterThread {
+                    commands: Some(commands),
+                    thread: Some(thread),
+                },
+            }
+        } else {
+            Sink::Inline(Box::new(writer))
+        };
         Ok(Recorder {
-            writer,
+            sink,
             channels,
             sequence: [0; 7],
             encoder,
@@ -181,11 +431,11 @@ impl<W: Write + Seek> Recorder<W> {
         name: &str,
         metadata: &BTreeMap<String, String>,
     ) -> RecordResult<()> {
-        self.writer.write_metadata(&Metadata {
+        self.sink.flush_batch()?;
+        self.sink.run(Command::Metadata(Metadata {
             name: name.to_owned(),
             metadata: metadata.clone(),
-        })?;
-        Ok(())
+        }))
     }
 
     /// Writes an attachment (e.g. the vehicle JSON) with log and create time `log_time_ns`.
@@ -199,20 +449,21 @@ impl<W: Write + Seek> Recorder<W> {
         media_type: &str,
         data: &[u8],
     ) -> RecordResult<()> {
-        self.writer.attach(&mcap::Attachment {
+        self.sink.flush_batch()?;
+        self.sink.run(Command::Attachment(mcap::Attachment {
             log_time: log_time_ns,
             create_time: log_time_ns,
             name: name.to_owned(),
             media_type: media_type.to_owned(),
-            data: Cow::Borrowed(data),
-        })?;
-        Ok(())
+            data: Cow::Owned(data.to_vec()),
+        }))
     }
 
     /// Writes `/body` and the four `/wheel/*` messages of one step.
     ///
     /// # Errors
-    /// A non-finite value, a log time that is 0 or goes backwards, or a write error.
+    /// A non-finite value, a log time that is 0 or goes backwards, or a write error (with the
+    /// background writer: of an earlier message).
     pub fn write_signals(
         &mut self,
         log_time_ns: u64,
@@ -220,13 +471,13 @@ impl<W: Write + Seek> Recorder<W> {
         wheels: &Corners<WheelFrame>,
     ) -> RecordResult<()> {
         let Recorder {
-            writer,
+            sink,
             channels,
             sequence,
             encoder,
         } = self;
         encoder.signals(log_time_ns, body, wheels, &mut |topic, data| {
-            emit(writer, channels, sequence, topic, log_time_ns, data)
+            sink.message(header(channels, sequence, topic, log_time_ns), data)
         })
     }
 
@@ -237,13 +488,13 @@ impl<W: Write + Seek> Recorder<W> {
     /// A non-finite value, a bad log time, or a write error.
     pub fn write_pose(&mut self, log_time_ns: u64, pose: &PoseFrame) -> RecordResult<()> {
         let Recorder {
-            writer,
+            sink,
             channels,
             sequence,
             encoder,
         } = self;
         encoder.pose(log_time_ns, pose, &mut |topic, data| {
-            emit(writer, channels, sequence, topic, log_time_ns, data)
+            sink.message(header(channels, sequence, topic, log_time_ns), data)
         })
     }
 
@@ -252,7 +503,7 @@ impl<W: Write + Seek> Recorder<W> {
     /// # Errors
     /// A write error (the file is then incomplete).
     pub fn finish(mut self) -> RecordResult<(W, RecordStats)> {
-        let summary = self.writer.finish()?;
+        let (w, summary) = self.sink.finish()?;
         let topics: BTreeMap<u16, String> = summary
             .channels
             .iter()
@@ -275,29 +526,25 @@ impl<W: Write + Seek> Recorder<W> {
             message_start_time_ns: stats.message_start_time,
             message_end_time_ns: stats.message_end_time,
         };
-        Ok((self.writer.into_inner(), out))
+        Ok((w, out))
     }
 }
 
-/// Writes one message of `topic` to its channel, with the next sequence number of the topic.
-fn emit<W: Write + Seek>(
-    writer: &mut mcap::Writer<W>,
+/// The header of the next message of `topic`: its channel and the topic's next sequence number.
+fn header(
     channels: &[u16; 7],
     sequence: &mut [u32; 7],
     topic: Topic,
     log_time_ns: u64,
-    data: &[u8],
-) -> RecordResult<()> {
+) -> MessageHeader {
     let seq = &mut sequence[topic.index()];
     *seq = seq.wrapping_add(1);
-    let header = MessageHeader {
+    MessageHeader {
         channel_id: channels[topic.index()],
         sequence: *seq,
         log_time: log_time_ns,
         publish_time: log_time_ns,
-    };
-    writer.write_to_known_channel(&header, data)?;
-    Ok(())
+    }
 }
 
 /// A writer that fails once `limit` bytes would be exceeded, like a full disk (or passes

@@ -31,7 +31,7 @@ fn road() -> RoadSurface {
 }
 
 /// A synthetic drive: `steps` steps at 1 kHz, 20 m/s; poses every `scene_every` steps.
-fn drive<W: std::io::Write + std::io::Seek>(
+fn drive<W: std::io::Write + std::io::Seek + Send + 'static>(
     rec: &mut Recorder<W>,
     steps: u64,
     scene_every: u64,
@@ -72,13 +72,11 @@ fn drive<W: std::io::Write + std::io::Seek>(
 }
 
 fn record(steps: u64) -> (Vec<u8>, RecordStats) {
-    let mut rec = Recorder::new(
-        Cursor::new(Vec::new()),
-        &RecorderOptions::new(),
-        geometry(),
-        road(),
-    )
-    .unwrap();
+    record_with(steps, &RecorderOptions::new())
+}
+
+fn record_with(steps: u64, options: &RecorderOptions) -> (Vec<u8>, RecordStats) {
+    let mut rec = Recorder::new(Cursor::new(Vec::new()), options, geometry(), road()).unwrap();
     drive(&mut rec, steps, 17).unwrap();
     rec.write_metadata(
         "settings",
@@ -233,6 +231,25 @@ fn output_is_byte_identical() {
     let (a, _) = record(2000);
     let (b, _) = record(2000);
     assert_eq!(a, b);
+}
+
+/// The background writer thread changes where the work is done, not the bytes: messages,
+/// metadata and attachments keep their order (several chunks and batches here).
+#[test]
+fn background_writer_writes_the_bytes_of_the_inline_writer() {
+    for (threads, chunk) in [(1, DEFAULT_CHUNK_SIZE_BYTES), (0, 64 * 1024)] {
+        let options = RecorderOptions::new()
+            .compression_threads(threads)
+            .chunk_size_bytes(chunk);
+        let (inline, s1) = record_with(6000, &options.clone().background_writer(false));
+        let (threaded, s2) = record_with(6000, &options.background_writer(true));
+        assert_eq!(s1, s2);
+        assert!(
+            inline == threaded,
+            "zstd threads {threads}, chunk {chunk} B"
+        );
+        assert!(s1.message_count > 30_000);
+    }
 }
 
 #[test]
