@@ -4,8 +4,15 @@
 //! simulated; `inspect` rejects a corrupt file.
 
 use crate::util::{assert_bad_input, ridesim, scratch};
+use ridesim_sim::record::{DEFAULT_RECORD_RATE_HZ, DEFAULT_SCENE_RATE_HZ};
 use std::collections::BTreeMap;
 use std::path::Path;
+
+/// Messages of a topic sampled at `rate_hz` over `duration_s`: steps 0, 1/rate, … up to and
+/// including the last step (duration · rate + 1).
+fn expected_count(duration_s: f64, rate_hz: f64) -> u64 {
+    (duration_s * rate_hz).round() as u64 + 1
+}
 
 const DRIVE: [&str; 7] = [
     "drive",
@@ -64,12 +71,19 @@ fn drive_writes_a_complete_indexed_file_that_inspect_accepts() {
     assert_eq!(run.code, 0, "{}", run.stderr);
     assert_eq!(files_in(&dir), ["drive.mcap"]);
     let (counts, meta) = read(&path);
-    // 200 m at 20 m/s = 10 s at 1 kHz: steps 0..=10000.
-    assert_eq!(counts["/body"], 10_001);
+    // 200 m at 20 m/s = 10 s at 1 kHz (steps 0..=10000); the default rates: signal topics at
+    // 200 Hz (every 5th step), 3D topics at 50 Hz (every 20th).
+    assert_eq!(DEFAULT_RECORD_RATE_HZ, 200.0);
+    assert_eq!(DEFAULT_SCENE_RATE_HZ, 50.0);
+    let signals = expected_count(10.0, DEFAULT_RECORD_RATE_HZ);
+    assert_eq!(signals, 2001);
+    assert_eq!(counts["/body"], signals);
     for w in ["fl", "fr", "rl", "rr"] {
-        assert_eq!(counts[&format!("/wheel/{w}")], 10_001);
+        assert_eq!(counts[&format!("/wheel/{w}")], signals);
     }
-    assert_eq!(counts["/tf"], 501); // 50 Hz
+    assert_eq!(counts["/tf"], expected_count(10.0, DEFAULT_SCENE_RATE_HZ));
+    assert_eq!(meta["recording"]["record_rate_hz"], "200");
+    assert_eq!(meta["recording"]["scene_rate_hz"], "50");
     assert!(counts["/scene"] >= 5, "{counts:?}");
     assert!(
         meta["settings"]
@@ -104,9 +118,118 @@ fn rates_decimate_the_topics() {
     let run = drive_mcap(&path, &["--record-rate-hz", "100", "--scene-rate-hz", "20"]);
     assert_eq!(run.code, 0, "{}", run.stderr);
     let (counts, meta) = read(&path);
-    assert_eq!(counts["/body"], 1001);
-    assert_eq!(counts["/tf"], 201);
+    assert_eq!(counts["/body"], expected_count(10.0, 100.0));
+    assert_eq!(counts["/tf"], expected_count(10.0, 20.0));
     assert_eq!(meta["recording"]["record_rate_hz"], "100");
+
+    // `full`: every step, as before the 200 Hz default.
+    let full = dir.join("full.mcap");
+    let run = drive_mcap(&full, &["--record-rate-hz", "full"]);
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    let (counts, meta) = read(&full);
+    assert_eq!(counts["/wheel/rr"], expected_count(10.0, 1000.0));
+    assert_eq!(meta["recording"]["record_rate_hz"], "1000");
+    let run = drive_mcap(&dir.join("bad.mcap"), &["--record-rate-hz", "fast"]);
+    assert_bad_input(&run, &["--record-rate-hz", "`full`", "fast"]);
+}
+
+/// `(log time, tire_load_n)` of every message of `topic`. The number is parsed from its JSON
+/// text with Rust's correctly rounded `f64` parser (serde_json's default float parser may be
+/// one unit in the last place off).
+fn wheel_loads(path: &Path, topic: &str) -> Vec<(u64, f64)> {
+    let bytes = std::fs::read(path).unwrap();
+    mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(Result::unwrap)
+        .filter(|m| m.channel.topic == topic)
+        .map(|m| {
+            let text = std::str::from_utf8(&m.data).unwrap();
+            let key = "\"tire_load_n\":";
+            let start = text.find(key).unwrap() + key.len();
+            let len = text[start..].find([',', '}']).unwrap();
+            (m.log_time, text[start..start + len].parse().unwrap())
+        })
+        .collect()
+}
+
+/// Issue 13 item 5: a drive's default recording is at most 10 MB per simulated minute, its
+/// wheel loads are the simulation's own values at every 5th step (a subsample, no filter:
+/// equal to the `--timeseries` row of every step at those times), and the summary statistics
+/// do not depend on the recording rate (they are computed at every step).
+#[test]
+fn default_recording_is_under_10_mb_a_minute_and_subsamples_the_simulation() {
+    let dir = scratch("cli_mcap_default_size");
+    let path = dir.join("minute.mcap");
+    let csv = dir.join("minute.csv");
+    let summary = dir.join("summary.json");
+    let minute = [
+        "drive",
+        "--class",
+        "C",
+        "--speed-kmh",
+        "80",
+        "--duration-s",
+        "60",
+    ];
+    let mut args = minute.to_vec();
+    let (p, c, s) = (
+        path.to_str().unwrap(),
+        csv.to_str().unwrap(),
+        summary.to_str().unwrap(),
+    );
+    args.extend_from_slice(&["--mcap", p, "--timeseries", c, "--summary-json", s]);
+    let run = ridesim(&args);
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    let size = std::fs::metadata(&path).unwrap().len();
+    assert!(size <= 10_000_000, "{size} bytes for 60 s");
+    let (counts, _) = read(&path);
+    assert_eq!(
+        counts["/wheel/fl"],
+        expected_count(60.0, DEFAULT_RECORD_RATE_HZ)
+    );
+
+    // The time series has every step (dt = 1 ms): row k is step k.
+    let mut rows = csv::Reader::from_path(&csv).unwrap();
+    let header = rows.headers().unwrap().clone();
+    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
+    let (t_col, fl_col, rr_col) = (col("t_s"), col("tire_load_n_fl"), col("tire_load_n_rr"));
+    let table: Vec<(f64, f64, f64)> = rows
+        .records()
+        .map(|r| {
+            let r = r.unwrap();
+            let f = |i: usize| r[i].parse::<f64>().unwrap();
+            (f(t_col), f(fl_col), f(rr_col))
+        })
+        .collect();
+    assert_eq!(table.len(), 60_001);
+    for (topic, which) in [("/wheel/fl", 1), ("/wheel/rr", 2)] {
+        let loads = wheel_loads(&path, topic);
+        assert_eq!(loads.len(), 12_001);
+        for (i, (log_time_ns, load_n)) in loads.iter().enumerate() {
+            let step = ((log_time_ns - ridesim_record::BASE_TIME_NS) / 1_000_000) as usize;
+            assert_eq!(step, 5 * i, "{topic}: message {i} is not at step {}", 5 * i);
+            let row = table[step];
+            assert!((row.0 - step as f64 * 1e-3).abs() < 1e-9);
+            let sim = if which == 1 { row.1 } else { row.2 };
+            assert_eq!(*load_n, sim, "{topic} at step {step}");
+        }
+    }
+
+    // Same summary at every recording rate.
+    let reference = std::fs::read(&summary).unwrap();
+    for rate in ["full", "50"] {
+        let other = dir.join(format!("summary_{rate}.json"));
+        let mcap = dir.join(format!("rate_{rate}.mcap"));
+        let mut args = minute.to_vec();
+        let (m, o) = (mcap.to_str().unwrap(), other.to_str().unwrap());
+        args.extend_from_slice(&["--mcap", m, "--record-rate-hz", rate, "--summary-json", o]);
+        let run = ridesim(&args);
+        assert_eq!(run.code, 0, "{}", run.stderr);
+        assert!(
+            std::fs::read(&other).unwrap() == reference,
+            "summary differs at --record-rate-hz {rate}"
+        );
+    }
 }
 
 #[test]

@@ -139,8 +139,10 @@ def drive(
     ``body``; the settings; with ``spectral`` the frequency-domain expectation beside each
     value) and, with ``series``, ``series``: the ``--timeseries`` columns (``t_s``,
     ``heave_acc_m_s2``, ``tire_load_n_fl``, ...; see docs/library.md) as NumPy arrays, every
-    step or at ``record_rate_hz``. ``mcap`` also records the drive for Foxglove (an existing
-    file is replaced only with ``overwrite=True``).
+    step or at ``record_rate_hz``. ``mcap`` also records the drive for Foxglove, its signal
+    topics at ``record_rate_hz`` or by default at 200 Hz (every 5th step at dt = 1 ms; pass
+    ``1 / dt_s`` for every step; see docs/foxglove.md); an existing file is replaced only with
+    ``overwrite=True``.
     """
     out = _native.drive(
         road_class=road_class,

@@ -145,6 +145,16 @@ def test_read_mcap_gives_the_recorded_signals(tmp_path):
     assert np.allclose(fl["tire_load_n"], d["series"]["tire_load_n_fl"], rtol=1e-12, atol=0)
     assert np.allclose(fl["log_time_s"], d["series"]["t_s"], rtol=0, atol=1e-9)
     assert set(np.unique(fl["in_contact"])) <= {0.0, 1.0}
+    # The default MCAP rate (200 Hz: 10 s -> 10 * 200 + 1 messages) is a plain subsample of the
+    # simulation: every 5th step of the every-step series.
+    default = tmp_path / "default.mcap"
+    full = ridesim.drive(road_class="C", speed_kmh=72, length_m=200, mcap=default)
+    fl_default = ridesim.read_mcap(default)["/wheel/fl"]
+    assert len(fl_default["tire_load_n"]) == 10 * 200 + 1
+    assert len(full["series"]["t_s"]) == 10 * 1000 + 1
+    assert np.allclose(fl_default["tire_load_n"], full["series"]["tire_load_n_fl"][::5],
+                       rtol=1e-12, atol=0)
+    assert np.allclose(fl_default["log_time_s"], full["series"]["t_s"][::5], rtol=0, atol=1e-9)
     only = ridesim.read_mcap(path, topics=["/wheel/fl"])
     assert list(only) == ["/wheel/fl"]
     with pytest.raises(ridesim.RidesimError, match="/nope"):

@@ -254,6 +254,26 @@ impl RoadOptions {
     }
 }
 
+/// A `--record-rate-hz` value: a rate in Hz (checked against 1/dt once the drive is known), or
+/// every step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum RecordRate {
+    /// Every step (the simulation rate 1/dt).
+    Full,
+    /// This rate, Hz.
+    Hz(f64),
+}
+
+fn parse_record_rate(s: &str) -> std::result::Result<RecordRate, String> {
+    if s.eq_ignore_ascii_case("full") {
+        return Ok(RecordRate::Full);
+    }
+    s.trim()
+        .parse::<f64>()
+        .map(RecordRate::Hz)
+        .map_err(|_| format!("expected a rate in Hz or `full`, got `{s}`"))
+}
+
 /// Recording options of `ridesim drive`.
 #[derive(Args, Debug, Clone, Default)]
 pub struct RecordArgs {
@@ -263,10 +283,16 @@ pub struct RecordArgs {
     /// Write the time history (every step, or every --record-rate-hz sample) to this CSV file.
     #[arg(long, value_name = "FILE.csv")]
     pub timeseries: Option<PathBuf>,
-    /// Rate of the MCAP signal topics /body and /wheel/* and of the --timeseries rows, Hz
-    /// [default: the simulation rate 1/dt].
-    #[arg(long, value_name = "HZ", allow_negative_numbers = true)]
-    pub record_rate_hz: Option<f64>,
+    /// Rate of the MCAP (and --live) signal topics /body and /wheel/*, and of the --timeseries
+    /// rows, Hz, or `full` for every step [default: 200 Hz for --mcap and --live (or 1/dt if
+    /// lower; it keeps the tire-load content, docs/foxglove.md), every step for --timeseries].
+    #[arg(
+        long,
+        value_name = "HZ|full",
+        allow_negative_numbers = true,
+        value_parser = parse_record_rate
+    )]
+    pub record_rate_hz: Option<RecordRate>,
     /// Rate of the 3D topics /tf and /scene (of --mcap and --live), Hz [default: 50, or the
     /// simulation rate if lower].
     #[arg(long, value_name = "HZ", allow_negative_numbers = true)]
@@ -317,11 +343,28 @@ impl RecordArgs {
         Ok(())
     }
 
-    /// The live-view options, if `--live` was given.
+    /// The signal rate of `--mcap` and `--live` for a simulation step `dt_s`: `None` for the
+    /// default ([`ridesim_sim::record::DEFAULT_RECORD_RATE_HZ`]), 1/dt for `full`.
+    pub fn signal_rate_hz(&self, dt_s: f64) -> Option<f64> {
+        match self.record_rate_hz? {
+            RecordRate::Full => Some(1.0 / dt_s),
+            RecordRate::Hz(r) => Some(r),
+        }
+    }
+
+    /// The row rate of `--timeseries`: `None` (every step) by default and for `full`.
+    pub fn timeseries_rate_hz(&self) -> Option<f64> {
+        match self.record_rate_hz? {
+            RecordRate::Full => None,
+            RecordRate::Hz(r) => Some(r),
+        }
+    }
+
+    /// The live-view options, if `--live` was given, for a simulation step `dt_s`.
     ///
     /// # Errors
     /// An address that is not HOST:PORT, a `--live-speed` that is not a factor > 0 or `max`.
-    pub fn live_options(&self) -> Result<Option<ridesim_sim::LiveOptions>> {
+    pub fn live_options(&self, dt_s: f64) -> Result<Option<ridesim_sim::LiveOptions>> {
         let Some(addr) = &self.live else {
             return Ok(None);
         };
@@ -333,16 +376,16 @@ impl RecordArgs {
         Ok(Some(ridesim_sim::LiveOptions {
             addr: addr.clone(),
             speed,
-            record_rate_hz: self.record_rate_hz,
+            record_rate_hz: self.signal_rate_hz(dt_s),
             scene_rate_hz: self.scene_rate_hz,
         }))
     }
 
-    /// The MCAP recording options, if recording.
-    pub fn recording(&self) -> Option<RecordingOptions> {
+    /// The MCAP recording options, if recording, for a simulation step `dt_s`.
+    pub fn recording(&self, dt_s: f64) -> Option<RecordingOptions> {
         self.mcap.as_ref().map(|p| RecordingOptions {
             path: p.clone(),
-            record_rate_hz: self.record_rate_hz,
+            record_rate_hz: self.signal_rate_hz(dt_s),
             scene_rate_hz: self.scene_rate_hz,
             overwrite: self.force,
             max_bytes: self.mcap_max_bytes,

@@ -149,7 +149,8 @@ pub fn run(args: DriveArgs, cancel: &CancelToken) -> Result<()> {
     if !(args.psd_segment_s.is_finite() && args.psd_segment_s > 0.0) {
         bail!("psd_segment_s must be > 0 s, got {} s", args.psd_segment_s);
     }
-    let live_options = args.record.live_options()?;
+    // The flags of --live are checked before anything runs; its rate needs dt (below).
+    args.record.live_options(args.sim.settings().dt_s)?;
     let source = args.road.source(false)?;
     let mut rung = select_models(std::slice::from_ref(&args.model))?
         .into_iter()
@@ -167,6 +168,7 @@ pub fn run(args: DriveArgs, cancel: &CancelToken) -> Result<()> {
         &args.sim.settings(),
         &rung,
     )?;
+    let live_options = args.record.live_options(drive.settings.dt_s)?;
     // Outputs: never an input, never twice the same file, only regular files (checked before
     // the run; the writers check again when they create and install).
     let tires: Vec<String> = args.tires.iter().cloned().collect();
@@ -226,7 +228,7 @@ pub fn run(args: DriveArgs, cancel: &CancelToken) -> Result<()> {
     let mcap_stdout = (on_stdout == Some("--mcap -")).then(|| McapToStdout::new(cancel));
     let mut recorder = args
         .record
-        .recording()
+        .recording(drive.settings.dt_s)
         .map(|mut o| {
             if let Some(m) = &mcap_stdout {
                 o.path = m.path.clone();
@@ -244,13 +246,13 @@ pub fn run(args: DriveArgs, cancel: &CancelToken) -> Result<()> {
                 TimeseriesWriter::to_stream(
                     Box::new(std::io::stdout()),
                     drive.settings.dt_s,
-                    args.record.record_rate_hz,
+                    args.record.timeseries_rate_hz(),
                 )
             } else {
                 TimeseriesWriter::create(
                     p,
                     drive.settings.dt_s,
-                    args.record.record_rate_hz,
+                    args.record.timeseries_rate_hz(),
                     args.record.force,
                     Some(cancel),
                 )

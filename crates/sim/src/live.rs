@@ -67,7 +67,8 @@ pub struct LiveOptions {
     pub addr: String,
     /// Pacing (default real time).
     pub speed: LiveSpeed,
-    /// Rate of `/body` and `/wheel/*`, Hz (default: the simulation rate 1/dt).
+    /// Rate of `/body` and `/wheel/*`, Hz (default [`crate::record::DEFAULT_RECORD_RATE_HZ`],
+    /// as for a recording).
     pub record_rate_hz: Option<f64>,
     /// Rate of `/tf` and `/scene`, Hz (default [`crate::record::DEFAULT_SCENE_RATE_HZ`]).
     pub scene_rate_hz: Option<f64>,

@@ -22,6 +22,19 @@ use std::path::PathBuf;
 /// Default rate of the 3D topics, Hz: 50, below the 60 Hz above which Foxglove and Lichtblick
 /// raise their "high frequency topics" alert (a 60 Hz `/tf` counts as 60.03 Hz there).
 pub const DEFAULT_SCENE_RATE_HZ: f64 = 50.0;
+/// Default rate of the signal topics `/body` and `/wheel/*`, Hz: 200 (every 5th step at the
+/// default dt = 1 ms), or the simulation rate if lower.
+///
+/// Why 200 Hz: in the tire-load PSD of `ridesim drive --class C --speed-kmh 80 --duration-s 60
+/// --psd` (simulated, Welch) 2.4–2.7 % of the dynamic-load variance lies above the 100 Hz
+/// Nyquist frequency of 200 Hz samples (1.4–1.6 % in the linear model's spectral solution), and
+/// nothing of the road band: the road content there ends near 75 Hz. At 100 Hz, 25–28 % lies
+/// above the Nyquist frequency (50 Hz), at 50 Hz 64–73 % (above 25 Hz). 200 Hz is 13–17
+/// samples per wheel-hop cycle (~12–15 Hz), and a drive's default recording is about 8 MB per
+/// simulated minute instead of 35 MB at 1 kHz. The samples are the simulation's own values at
+/// those steps (a plain subsample, no filter); the summary statistics are computed at every
+/// step whatever the recording rate. `--record-rate-hz full` records every step.
+pub const DEFAULT_RECORD_RATE_HZ: f64 = 200.0;
 /// Spacing of the road points drawn in `/scene`, m (at least; the profile's own spacing if larger).
 const SCENE_ROAD_DX_M: f64 = 0.1;
 
@@ -30,7 +43,8 @@ const SCENE_ROAD_DX_M: f64 = 0.1;
 pub struct RecordingOptions {
     /// The MCAP file.
     pub path: PathBuf,
-    /// Rate of `/body` and `/wheel/*`, Hz (default: the simulation rate 1/dt).
+    /// Rate of `/body` and `/wheel/*`, Hz (default [`DEFAULT_RECORD_RATE_HZ`], or the
+    /// simulation rate 1/dt if lower; give 1/dt for every step).
     pub record_rate_hz: Option<f64>,
     /// Rate of `/tf` and `/scene`, Hz (default [`DEFAULT_SCENE_RATE_HZ`], or the simulation
     /// rate if lower).
@@ -112,8 +126,8 @@ pub(crate) struct Step {
 }
 
 impl StepFrames {
-    /// Frames of `drive` at `record_rate_hz` (default 1/dt) and `scene_rate_hz` (default
-    /// [`DEFAULT_SCENE_RATE_HZ`] or 1/dt if lower).
+    /// Frames of `drive` at `record_rate_hz` (default [`DEFAULT_RECORD_RATE_HZ`] or 1/dt if
+    /// lower) and `scene_rate_hz` (default [`DEFAULT_SCENE_RATE_HZ`] or 1/dt if lower).
     ///
     /// # Errors
     /// A rate ≤ 0 or above the simulation rate, naming the option.
@@ -126,7 +140,7 @@ impl StepFrames {
         let sim_rate_hz = 1.0 / dt_s;
         let record_rate_hz = match record_rate_hz {
             Some(r) => check_rate("record_rate_hz", r, dt_s)?,
-            None => sim_rate_hz,
+            None => DEFAULT_RECORD_RATE_HZ.min(sim_rate_hz),
         };
         let scene_rate_hz = match scene_rate_hz {
             Some(r) => check_rate("scene_rate_hz", r, dt_s)?,
@@ -551,6 +565,16 @@ mod tests {
         assert_eq!(n, 600);
         let mut d = Decimator::new(0.001, 1000.0);
         assert_eq!((0..1000).filter(|&k| d.due(k)).count(), 1000);
+    }
+
+    /// The default signal rate keeps every 5th step at dt = 1 ms: exactly the steps 0, 5, 10, …
+    /// (a subsample at the simulation's own times), duration · rate + 1 of them.
+    #[test]
+    fn default_signal_rate_is_every_fifth_step_at_1_ms() {
+        let mut d = Decimator::new(0.001, DEFAULT_RECORD_RATE_HZ);
+        let kept: Vec<u64> = (0..=60_000).filter(|&k| d.due(k)).collect();
+        assert_eq!(kept.len() as f64, 60.0 * DEFAULT_RECORD_RATE_HZ + 1.0);
+        assert!(kept.iter().enumerate().all(|(i, &k)| k == 5 * i as u64));
     }
 
     #[test]
