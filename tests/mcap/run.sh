@@ -34,6 +34,24 @@ echo "== mcap: Python mcap reader (validate_crcs) + jsonschema against @foxglove
 "$work/venv/bin/python" tests/mcap/validate.py --foxglove-schemas "$work/schemas" \
   "$work/drive.mcap" "$work/decimated.mcap"
 
+echo "== mcap: default rates from first principles (Python mcap reader)"
+# 500 m at 72 km/h = 25 s: signal topics at 200 Hz (25 * 200 + 1), /tf at 50 Hz (25 * 50 + 1);
+# 300 m at 50 km/h = 21.6 s at --record-rate-hz 200 --scene-rate-hz 30 (21.6 * 30 + 1).
+"$work/venv/bin/python" - "$work/drive.mcap" "$work/decimated.mcap" <<'PY'
+import sys
+from collections import Counter
+from mcap.reader import make_reader
+def counts(path):
+    with open(path, "rb") as f:
+        return Counter(ch.topic for _, ch, _ in make_reader(f).iter_messages())
+c = counts(sys.argv[1])
+want = {"/tf": 25 * 50 + 1, "/body": 25 * 200 + 1, **{f"/wheel/{w}": 25 * 200 + 1 for w in ("fl", "fr", "rl", "rr")}}
+assert all(c[t] == n for t, n in want.items()), (dict(c), want)
+d = counts(sys.argv[2])
+assert d["/body"] == round(21.6 * 200) + 1 and d["/tf"] == round(21.6 * 30) + 1, dict(d)
+print(f"default rates: OK ({c['/body']} /body, {c['/tf']} /tf in 25 s)")
+PY
+
 echo "== mcap: @mcap/core McapIndexedReader (as Foxglove opens files)"
 (cd "$work" && node validate.mjs "$work/drive.mcap" "$work/decimated.mcap")
 

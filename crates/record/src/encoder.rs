@@ -8,7 +8,7 @@ use crate::frames::{
     BODY_FRAME, BodyFrame, PoseFrame, RoadSurface, Transform, VehicleGeometry, WORLD_FRAME,
     WheelFrame, transforms, wheel_frame,
 };
-use crate::json::Json;
+use crate::json::{Json, Key, key};
 use crate::schemas::{TOPIC_BODY, TOPIC_SCENE, TOPIC_TF, TOPICS, wheel_topic};
 use ridesim_model::{Corners, Wheel};
 
@@ -172,19 +172,19 @@ impl MessageEncoder {
 fn encode_body(buf: &mut Vec<u8>, t: u64, b: &BodyFrame) -> RecordResult<()> {
     let mut j = Json::new(buf, TOPIC_BODY, t);
     j.begin_object();
-    j.time("timestamp", t);
-    j.num("t_s", b.t_s)?;
-    j.num("distance_m", b.distance_m)?;
-    j.num("heave_m", b.heave_m)?;
-    j.num("roll_rad", b.roll_rad)?;
-    j.num("pitch_rad", b.pitch_rad)?;
-    j.num("heave_rate_m_per_s", b.heave_rate_m_per_s)?;
-    j.num("roll_rate_rad_per_s", b.roll_rate_rad_per_s)?;
-    j.num("pitch_rate_rad_per_s", b.pitch_rate_rad_per_s)?;
-    j.num("heave_acc_m_per_s2", b.heave_acc_m_per_s2)?;
-    j.num("roll_acc_rad_per_s2", b.roll_acc_rad_per_s2)?;
-    j.num("pitch_acc_rad_per_s2", b.pitch_acc_rad_per_s2)?;
-    j.num("heave_acc_wk_m_s2", b.heave_acc_wk_m_per_s2)?;
+    j.time(key!("timestamp"), t);
+    j.num(key!("t_s"), b.t_s)?;
+    j.num(key!("distance_m"), b.distance_m)?;
+    j.num(key!("heave_m"), b.heave_m)?;
+    j.num(key!("roll_rad"), b.roll_rad)?;
+    j.num(key!("pitch_rad"), b.pitch_rad)?;
+    j.num(key!("heave_rate_m_per_s"), b.heave_rate_m_per_s)?;
+    j.num(key!("roll_rate_rad_per_s"), b.roll_rate_rad_per_s)?;
+    j.num(key!("pitch_rate_rad_per_s"), b.pitch_rate_rad_per_s)?;
+    j.num(key!("heave_acc_m_per_s2"), b.heave_acc_m_per_s2)?;
+    j.num(key!("roll_acc_rad_per_s2"), b.roll_acc_rad_per_s2)?;
+    j.num(key!("pitch_acc_rad_per_s2"), b.pitch_acc_rad_per_s2)?;
+    j.num(key!("heave_acc_wk_m_s2"), b.heave_acc_wk_m_per_s2)?;
     j.end_object();
     j.finish();
     Ok(())
@@ -198,20 +198,20 @@ fn encode_wheel(
 ) -> RecordResult<()> {
     let mut j = Json::new(buf, topic, t);
     j.begin_object();
-    j.time("timestamp", t);
-    j.num("hop_m", w.hop_m)?;
-    j.num("hop_rate_m_per_s", w.hop_rate_m_per_s)?;
-    j.num("road_m", w.road_m)?;
-    j.num("body_corner_m", w.body_corner_m)?;
-    j.num("suspension_travel_m", w.suspension_travel_m)?;
-    j.num("tire_deflection_m", w.tire_deflection_m)?;
-    j.num("tire_load_n", w.tire_load_n)?;
-    j.num("dynamic_load_n", w.dynamic_load_n)?;
-    j.bool("in_contact", w.in_contact);
+    j.time(key!("timestamp"), t);
+    j.num(key!("hop_m"), w.hop_m)?;
+    j.num(key!("hop_rate_m_per_s"), w.hop_rate_m_per_s)?;
+    j.num(key!("road_m"), w.road_m)?;
+    j.num(key!("body_corner_m"), w.body_corner_m)?;
+    j.num(key!("suspension_travel_m"), w.suspension_travel_m)?;
+    j.num(key!("tire_deflection_m"), w.tire_deflection_m)?;
+    j.num(key!("tire_load_n"), w.tire_load_n)?;
+    j.num(key!("dynamic_load_n"), w.dynamic_load_n)?;
+    j.bool(key!("in_contact"), w.in_contact);
     if let Some(f) = &w.suspension {
-        j.num("damper_force_n", f.damper_force_n)?;
-        j.num("bump_stop_force_n", f.bump_stop_force_n)?;
-        j.num("rebound_stop_force_n", f.rebound_stop_force_n)?;
+        j.num(key!("damper_force_n"), f.damper_force_n)?;
+        j.num(key!("bump_stop_force_n"), f.bump_stop_force_n)?;
+        j.num(key!("rebound_stop_force_n"), f.rebound_stop_force_n)?;
     }
     j.end_object();
     j.finish();
@@ -220,11 +220,11 @@ fn encode_wheel(
 
 fn transform(j: &mut Json, t: u64, parent: &str, child: &str, tr: &Transform) -> RecordResult<()> {
     j.begin_object_item();
-    j.time("timestamp", t);
-    j.str("parent_frame_id", parent);
-    j.str("child_frame_id", child);
-    j.vec3("translation", tr.translation)?;
-    j.quat("rotation", tr.rotation)?;
+    j.time(key!("timestamp"), t);
+    j.str(key!("parent_frame_id"), parent);
+    j.str(key!("child_frame_id"), child);
+    j.vec3(key!("translation"), tr.translation)?;
+    j.quat(key!("rotation"), tr.rotation)?;
     j.end_object();
     Ok(())
 }
@@ -237,7 +237,7 @@ fn encode_tf(
 ) -> RecordResult<()> {
     let mut j = Json::new(buf, TOPIC_TF, t);
     j.begin_object();
-    j.begin_array_field("transforms");
+    j.begin_array_field(key!("transforms"));
     transform(&mut j, t, WORLD_FRAME, BODY_FRAME, body)?;
     for w in Wheel::ALL {
         transform(&mut j, t, BODY_FRAME, wheel_frame(w), &wheels[w])?;
@@ -256,15 +256,15 @@ const AXLE_ALONG_Y: [f64; 4] = [
     0.0,
     std::f64::consts::FRAC_1_SQRT_2,
 ];
-const ENTITY_ARRAYS: [&str; 8] = [
-    "arrows",
-    "cubes",
-    "spheres",
-    "cylinders",
-    "lines",
-    "triangles",
-    "texts",
-    "models",
+const ENTITY_ARRAYS: [Key; 8] = [
+    key!("arrows"),
+    key!("cubes"),
+    key!("spheres"),
+    key!("cylinders"),
+    key!("lines"),
+    key!("triangles"),
+    key!("texts"),
+    key!("models"),
 ];
 
 /// One SceneEntity whose only non-empty primitive array is `kind`, filled by `fill`.
@@ -274,16 +274,16 @@ fn entity(
     frame_id: &str,
     id: &str,
     frame_locked: bool,
-    kind: &'static str,
+    kind: Key,
     fill: impl FnOnce(&mut Json) -> RecordResult<()>,
 ) -> RecordResult<()> {
     j.begin_object_item();
-    j.time("timestamp", t);
-    j.str("frame_id", frame_id);
-    j.str("id", id);
-    j.time("lifetime", 0);
-    j.bool("frame_locked", frame_locked);
-    j.empty_array_field("metadata");
+    j.time(key!("timestamp"), t);
+    j.str(key!("frame_id"), frame_id);
+    j.str(key!("id"), id);
+    j.time(key!("lifetime"), 0);
+    j.bool(key!("frame_locked"), frame_locked);
+    j.empty_array_field(key!("metadata"));
     let mut fill = Some(fill);
     for a in ENTITY_ARRAYS {
         if a == kind {
@@ -301,9 +301,9 @@ fn entity(
 }
 
 fn pose(j: &mut Json, position: [f64; 3], orientation: [f64; 4]) -> RecordResult<()> {
-    j.begin_object_field("pose");
-    j.vec3("position", position)?;
-    j.quat("orientation", orientation)?;
+    j.begin_object_field(key!("pose"));
+    j.vec3(key!("position"), position)?;
+    j.quat(key!("orientation"), orientation)?;
     j.end_object();
     Ok(())
 }
@@ -322,16 +322,24 @@ fn encode_scene(
 ) -> RecordResult<()> {
     let mut j = Json::new(buf, TOPIC_SCENE, t);
     j.begin_object();
-    j.empty_array_field("deletions");
-    j.begin_array_field("entities");
-    entity(&mut j, t, BODY_FRAME, "car_body", true, "cubes", |j| {
-        j.begin_object_item();
-        pose(j, g.body_center_m, IDENTITY)?;
-        j.vec3("size", g.body_size_m)?;
-        j.color("color", [0.20, 0.45, 0.80, 0.55])?;
-        j.end_object();
-        Ok(())
-    })?;
+    j.empty_array_field(key!("deletions"));
+    j.begin_array_field(key!("entities"));
+    entity(
+        &mut j,
+        t,
+        BODY_FRAME,
+        "car_body",
+        true,
+        key!("cubes"),
+        |j| {
+            j.begin_object_item();
+            pose(j, g.body_center_m, IDENTITY)?;
+            j.vec3(key!("size"), g.body_size_m)?;
+            j.color(key!("color"), [0.20, 0.45, 0.80, 0.55])?;
+            j.end_object();
+            Ok(())
+        },
+    )?;
     for w in Wheel::ALL {
         let id = match w {
             Wheel::FL => "car_wheel_fl",
@@ -339,17 +347,25 @@ fn encode_scene(
             Wheel::RL => "car_wheel_rl",
             Wheel::RR => "car_wheel_rr",
         };
-        entity(&mut j, t, wheel_frame(w), id, true, "cylinders", |j| {
-            j.begin_object_item();
-            pose(j, [0.0, 0.0, 0.0], AXLE_ALONG_Y)?;
-            let d = 2.0 * g.wheel_radius_m;
-            j.vec3("size", [d, d, g.wheel_width_m])?;
-            j.num("bottom_scale", 1.0)?;
-            j.num("top_scale", 1.0)?;
-            j.color("color", [0.12, 0.12, 0.12, 1.0])?;
-            j.end_object();
-            Ok(())
-        })?;
+        entity(
+            &mut j,
+            t,
+            wheel_frame(w),
+            id,
+            true,
+            key!("cylinders"),
+            |j| {
+                j.begin_object_item();
+                pose(j, [0.0, 0.0, 0.0], AXLE_ALONG_Y)?;
+                let d = 2.0 * g.wheel_radius_m;
+                j.vec3(key!("size"), [d, d, g.wheel_width_m])?;
+                j.num(key!("bottom_scale"), 1.0)?;
+                j.num(key!("top_scale"), 1.0)?;
+                j.color(key!("color"), [0.12, 0.12, 0.12, 1.0])?;
+                j.end_object();
+                Ok(())
+            },
+        )?;
     }
     // Road window in samples, clamped to the profile.
     let n = road.left_m.len();
@@ -366,25 +382,33 @@ fn encode_scene(
         (road.left_y_m, &road.left_m),
         (road.right_y_m, &road.right_m),
     ];
-    entity(&mut j, t, WORLD_FRAME, "road_tracks", false, "lines", |j| {
-        for (y, z) in tracks {
-            j.begin_object_item();
-            j.uint("type", 0); // LINE_STRIP
-            pose(j, [0.0, 0.0, 0.0], IDENTITY)?;
-            j.num("thickness", g.wheel_width_m)?;
-            j.bool("scale_invariant", false);
-            j.begin_array_field("points");
-            for (i, zi) in z.iter().enumerate().take(i1).skip(i0) {
-                j.vec3_item([display(x(i)), y, display(*zi)])?;
+    entity(
+        &mut j,
+        t,
+        WORLD_FRAME,
+        "road_tracks",
+        false,
+        key!("lines"),
+        |j| {
+            for (y, z) in tracks {
+                j.begin_object_item();
+                j.uint(key!("type"), 0); // LINE_STRIP
+                pose(j, [0.0, 0.0, 0.0], IDENTITY)?;
+                j.num(key!("thickness"), g.wheel_width_m)?;
+                j.bool(key!("scale_invariant"), false);
+                j.begin_array_field(key!("points"));
+                for (i, zi) in z.iter().enumerate().take(i1).skip(i0) {
+                    j.vec3_item([display(x(i)), y, display(*zi)])?;
+                }
+                j.end_array();
+                j.color(key!("color"), [0.35, 0.35, 0.35, 1.0])?;
+                j.empty_array_field(key!("colors"));
+                j.empty_array_field(key!("indices"));
+                j.end_object();
             }
-            j.end_array();
-            j.color("color", [0.35, 0.35, 0.35, 1.0])?;
-            j.empty_array_field("colors");
-            j.empty_array_field("indices");
-            j.end_object();
-        }
-        Ok(())
-    })?;
+            Ok(())
+        },
+    )?;
     // A flat ground slab under the window, for orientation.
     let width = (road.left_y_m - road.right_y_m).abs() + 2.0;
     let mid_y = (road.left_y_m + road.right_y_m) / 2.0;
@@ -393,15 +417,23 @@ fn encode_scene(
     } else {
         (lo_x, hi_x)
     };
-    entity(&mut j, t, WORLD_FRAME, "road_ground", false, "cubes", |j| {
-        j.begin_object_item();
-        let z = display(window_min_z - 0.03);
-        pose(j, [display((gx0 + gx1) / 2.0), mid_y, z], IDENTITY)?;
-        j.vec3("size", [display((gx1 - gx0).max(0.1)), width, 0.01])?;
-        j.color("color", [0.55, 0.6, 0.55, 1.0])?;
-        j.end_object();
-        Ok(())
-    })?;
+    entity(
+        &mut j,
+        t,
+        WORLD_FRAME,
+        "road_ground",
+        false,
+        key!("cubes"),
+        |j| {
+            j.begin_object_item();
+            let z = display(window_min_z - 0.03);
+            pose(j, [display((gx0 + gx1) / 2.0), mid_y, z], IDENTITY)?;
+            j.vec3(key!("size"), [display((gx1 - gx0).max(0.1)), width, 0.01])?;
+            j.color(key!("color"), [0.55, 0.6, 0.55, 1.0])?;
+            j.end_object();
+            Ok(())
+        },
+    )?;
     j.end_array();
     j.end_object();
     j.finish();

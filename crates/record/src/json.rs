@@ -5,6 +5,26 @@
 
 use crate::error::{RecordError, RecordResult};
 
+/// A JSON object key, stored with its quotes and colon (`"hop_m":`) so that writing it is one
+/// copy. Make one with [`key!`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct Key(pub(crate) &'static str);
+
+impl Key {
+    /// The key's name (`hop_m`).
+    pub(crate) fn name(self) -> &'static str {
+        &self.0[1..self.0.len() - 2]
+    }
+}
+
+/// `key!("hop_m")`: the [`Key`] `"hop_m":` (names need no escaping: letters, digits, `_`).
+macro_rules! key {
+    ($name:literal) => {
+        $crate::json::Key(concat!("\"", $name, "\":"))
+    };
+}
+pub(crate) use key;
+
 /// Writes one JSON document into `out`. Keys are `&'static str` known to need no escaping.
 pub(crate) struct Json<'a> {
     out: &'a mut Vec<u8>,
@@ -37,12 +57,14 @@ impl<'a> Json<'a> {
         self.comma = true;
     }
 
-    fn key(&mut self, key: &'static str) {
-        debug_assert!(key.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'_'));
+    fn key(&mut self, key: Key) {
+        debug_assert!(
+            key.name()
+                .bytes()
+                .all(|b| b.is_ascii_alphanumeric() || b == b'_')
+        );
         self.sep();
-        self.out.push(b'"');
-        self.out.extend_from_slice(key.as_bytes());
-        self.out.extend_from_slice(b"\":");
+        self.out.extend_from_slice(key.0.as_bytes());
     }
 
     /// `{`
@@ -52,7 +74,7 @@ impl<'a> Json<'a> {
     }
 
     /// `"key":{`
-    pub(crate) fn begin_object_field(&mut self, key: &'static str) {
+    pub(crate) fn begin_object_field(&mut self, key: Key) {
         self.key(key);
         self.begin_object();
     }
@@ -70,7 +92,7 @@ impl<'a> Json<'a> {
     }
 
     /// `"key":[`
-    pub(crate) fn begin_array_field(&mut self, key: &'static str) {
+    pub(crate) fn begin_array_field(&mut self, key: Key) {
         self.key(key);
         self.out.push(b'[');
         self.comma = false;
@@ -83,14 +105,14 @@ impl<'a> Json<'a> {
     }
 
     /// `"key":[]`
-    pub(crate) fn empty_array_field(&mut self, key: &'static str) {
+    pub(crate) fn empty_array_field(&mut self, key: Key) {
         self.key(key);
         self.out.extend_from_slice(b"[]");
     }
 
     /// `"key":<finite number>`; `field` names the value in errors.
-    pub(crate) fn num(&mut self, key: &'static str, v: f64) -> RecordResult<()> {
-        self.check(key, v)?;
+    pub(crate) fn num(&mut self, key: Key, v: f64) -> RecordResult<()> {
+        self.check(key.name(), v)?;
         self.key(key);
         self.write_num(v);
         Ok(())
@@ -119,20 +141,20 @@ impl<'a> Json<'a> {
     }
 
     /// `"key":<integer>`
-    pub(crate) fn uint(&mut self, key: &'static str, v: u64) {
+    pub(crate) fn uint(&mut self, key: Key, v: u64) {
         self.key(key);
         self.out.extend_from_slice(self.int.format(v).as_bytes());
     }
 
     /// `"key":true|false`
-    pub(crate) fn bool(&mut self, key: &'static str, v: bool) {
+    pub(crate) fn bool(&mut self, key: Key, v: bool) {
         self.key(key);
         self.out
             .extend_from_slice(if v { b"true" } else { b"false" });
     }
 
     /// `"key":"value"` (value must need no escaping: ASCII letters, digits, `_`, `/`, `-`).
-    pub(crate) fn str(&mut self, key: &'static str, v: &str) {
+    pub(crate) fn str(&mut self, key: Key, v: &str) {
         debug_assert!(
             v.bytes()
                 .all(|b| b.is_ascii_alphanumeric() || matches!(b, b'_' | b'/' | b'-' | b'.'))
@@ -144,19 +166,19 @@ impl<'a> Json<'a> {
     }
 
     /// `"key":{"sec":..,"nsec":..}` for a time in ns.
-    pub(crate) fn time(&mut self, key: &'static str, ns: u64) {
+    pub(crate) fn time(&mut self, key: Key, ns: u64) {
         self.begin_object_field(key);
-        self.uint("sec", ns / 1_000_000_000);
-        self.uint("nsec", ns % 1_000_000_000);
+        self.uint(key!("sec"), ns / 1_000_000_000);
+        self.uint(key!("nsec"), ns % 1_000_000_000);
         self.end_object();
     }
 
     /// `"key":{"x":..,"y":..,"z":..}`
-    pub(crate) fn vec3(&mut self, key: &'static str, v: [f64; 3]) -> RecordResult<()> {
+    pub(crate) fn vec3(&mut self, key: Key, v: [f64; 3]) -> RecordResult<()> {
         self.begin_object_field(key);
-        self.num("x", v[0])?;
-        self.num("y", v[1])?;
-        self.num("z", v[2])?;
+        self.num(key!("x"), v[0])?;
+        self.num(key!("y"), v[1])?;
+        self.num(key!("z"), v[2])?;
         self.end_object();
         Ok(())
     }
@@ -164,31 +186,31 @@ impl<'a> Json<'a> {
     /// `{"x":..,"y":..,"z":..}` as an array element.
     pub(crate) fn vec3_item(&mut self, v: [f64; 3]) -> RecordResult<()> {
         self.begin_object_item();
-        self.num("x", v[0])?;
-        self.num("y", v[1])?;
-        self.num("z", v[2])?;
+        self.num(key!("x"), v[0])?;
+        self.num(key!("y"), v[1])?;
+        self.num(key!("z"), v[2])?;
         self.end_object();
         Ok(())
     }
 
     /// `"key":{"x":..,"y":..,"z":..,"w":..}` for a quaternion `[x, y, z, w]`.
-    pub(crate) fn quat(&mut self, key: &'static str, q: [f64; 4]) -> RecordResult<()> {
+    pub(crate) fn quat(&mut self, key: Key, q: [f64; 4]) -> RecordResult<()> {
         self.begin_object_field(key);
-        self.num("x", q[0])?;
-        self.num("y", q[1])?;
-        self.num("z", q[2])?;
-        self.num("w", q[3])?;
+        self.num(key!("x"), q[0])?;
+        self.num(key!("y"), q[1])?;
+        self.num(key!("z"), q[2])?;
+        self.num(key!("w"), q[3])?;
         self.end_object();
         Ok(())
     }
 
     /// `"key":{"r":..,"g":..,"b":..,"a":..}`
-    pub(crate) fn color(&mut self, key: &'static str, c: [f64; 4]) -> RecordResult<()> {
+    pub(crate) fn color(&mut self, key: Key, c: [f64; 4]) -> RecordResult<()> {
         self.begin_object_field(key);
-        self.num("r", c[0])?;
-        self.num("g", c[1])?;
-        self.num("b", c[2])?;
-        self.num("a", c[3])?;
+        self.num(key!("r"), c[0])?;
+        self.num(key!("g"), c[1])?;
+        self.num(key!("b"), c[2])?;
+        self.num(key!("a"), c[3])?;
         self.end_object();
         Ok(())
     }
@@ -206,17 +228,17 @@ mod tests {
         let mut buf = Vec::new();
         let mut j = Json::new(&mut buf, "/t", 5);
         j.begin_object();
-        j.time("timestamp", 1_500_000_000);
-        j.num("a", 1.0).unwrap();
-        j.num("b", -0.0).unwrap();
-        j.num("c", 1e-300).unwrap();
-        j.bool("d", true);
-        j.begin_array_field("e");
+        j.time(key!("timestamp"), 1_500_000_000);
+        j.num(key!("a"), 1.0).unwrap();
+        j.num(key!("b"), -0.0).unwrap();
+        j.num(key!("c"), 1e-300).unwrap();
+        j.bool(key!("d"), true);
+        j.begin_array_field(key!("e"));
         j.vec3_item([1.0, 2.0, 3.0]).unwrap();
         j.vec3_item([4.0, 5.0, 6.0]).unwrap();
         j.end_array();
-        j.empty_array_field("f");
-        j.str("g", "wheel_fl");
+        j.empty_array_field(key!("f"));
+        j.str(key!("g"), "wheel_fl");
         j.end_object();
         j.finish();
         let text = std::str::from_utf8(&buf).unwrap();
@@ -229,9 +251,9 @@ mod tests {
         assert_eq!(v["g"], "wheel_fl");
         let mut j = Json::new(&mut buf, "/t", 5);
         j.begin_object();
-        let err = j.num("x", f64::NAN).unwrap_err();
+        let err = j.num(key!("x"), f64::NAN).unwrap_err();
         assert!(err.to_string().contains("`x`"), "{err}");
-        let err = j.num("y", f64::INFINITY).unwrap_err();
+        let err = j.num(key!("y"), f64::INFINITY).unwrap_err();
         assert!(err.to_string().contains("inf"), "{err}");
     }
 
