@@ -207,7 +207,7 @@ impl FileCheck {
     /// longer one is a finding. Input is read in pieces of at most 1 MiB, so a record claiming
     /// more bytes than the file holds allocates no more than the file's size.
     pub const MAX_RECORD_BYTES: u64 = 256 << 20;
-    /// Largest `uncompressed_size` of a chunk: 256 MiB (ridesim writes 1 MiB chunks, the mcap
+    /// Largest `uncompressed_size` of a chunk: 256 MiB (ridesim writes 4 MiB chunks, the mcap
     /// writers 768 KiB to a few MiB). A larger claim is a finding, not an allocation; the
     /// decompressed data is also never allowed to grow past the claim.
     pub const MAX_CHUNK_UNCOMPRESSED_BYTES: u64 = 256 << 20;
