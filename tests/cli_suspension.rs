@@ -51,6 +51,10 @@ fn a_pothole_drive_with_the_nonlinear_preset_reports_and_records_the_bump_stops(
         json.to_str().unwrap(),
         "--mcap",
         mcap.to_str().unwrap(),
+        // Every step: the recorded peak below must be the drive's own (the default 200 Hz
+        // subsample can miss a pothole's 1 kHz peak).
+        "--record-rate-hz",
+        "full",
     ]);
     assert_eq!(run.code, 0, "{}", run.stderr);
     // The printout: the event block with the stop columns, the elements' table, the labels.

@@ -78,7 +78,28 @@ pub type RecordResult<T> = Result<T, RecordError>;
 
 impl From<mcap::McapError> for RecordError {
     fn from(e: mcap::McapError) -> Self {
-        RecordError::Mcap(e)
+        RecordError::Mcap(unwrap_binrw_io(e))
+    }
+}
+
+/// The `mcap` crate writes a record's fixed fields with binrw and wraps binrw's error in an
+/// `io::Error` of kind `Other` (`io::Error::other(binrw::Error::Io(e))`), so a full disk or a
+/// file-size limit that strikes during those fields would lose its kind (and a caller its exit
+/// code). Which write meets the failure depends on when the compressor flushes its output, so
+/// unwrap it: the I/O error itself, with its kind.
+fn unwrap_binrw_io(e: mcap::McapError) -> mcap::McapError {
+    match e {
+        mcap::McapError::Io(io) if io.get_ref().is_some_and(|i| i.is::<binrw::Error>()) => {
+            let inner = io.into_inner().expect("checked above");
+            match inner.downcast::<binrw::Error>() {
+                Ok(b) => match *b {
+                    binrw::Error::Io(io) => mcap::McapError::Io(io),
+                    other => mcap::McapError::Io(std::io::Error::other(other)),
+                },
+                Err(inner) => mcap::McapError::Io(std::io::Error::other(inner)),
+            }
+        }
+        e => e,
     }
 }
 
@@ -95,4 +116,26 @@ fn chain(e: &dyn std::error::Error) -> String {
         cur = c.source();
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn io_errors_wrapped_by_binrw_keep_their_kind() {
+        let full = std::io::Error::from(std::io::ErrorKind::StorageFull);
+        let wrapped = mcap::McapError::Io(std::io::Error::other(binrw::Error::Io(full)));
+        match RecordError::from(wrapped) {
+            RecordError::Mcap(mcap::McapError::Io(io)) => {
+                assert_eq!(io.kind(), std::io::ErrorKind::StorageFull);
+            }
+            e => panic!("{e:?}"),
+        }
+        let plain = mcap::McapError::Io(std::io::Error::other("other"));
+        assert!(matches!(
+            RecordError::from(plain),
+            RecordError::Mcap(mcap::McapError::Io(_))
+        ));
+    }
 }

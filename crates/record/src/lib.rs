@@ -14,7 +14,8 @@
 //! Guarantees: every number is finite (a NaN or ±Inf is refused with
 //! [`RecordError::NonFinite`]); log times are integer nanoseconds, start above zero
 //! ([`BASE_TIME_NS`] = simulation time 0) and never decrease; each JSON `timestamp` equals its
-//! message's log time; the bytes depend only on the inputs (no wall clock, single-threaded zstd).
+//! message's log time; the bytes depend only on the inputs (no wall clock; zstd with a fixed
+//! count of one worker thread; the background writer thread keeps every record's order).
 //! [`FileRecorder`] writes to a temporary name and renames on [`FileRecorder::finish`], so the
 //! target path never holds a truncated file.
 //!
