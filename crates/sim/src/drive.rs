@@ -486,12 +486,15 @@ impl Drive {
         );
         let done = {
             let mut check = CancelCheck(cancel);
-            let mut tee = Tee(&mut stats, Tee(&mut events, Tee(&mut check, observer)));
-            integ.run(
+            let mut tee = Tee(&mut events, Tee(&mut check, observer));
+            // The statistics first, then the others, as `run` with Tee(stats, tee) (the fast
+            // Newmark path builds samples only for the steps the others want).
+            integ.run_with_statistics(
                 inputs,
                 self.steps,
                 InitialState::StaticOnRoad,
                 self.speed_m_per_s,
+                &mut stats,
                 &mut tee,
             )?
         };
@@ -738,6 +741,10 @@ impl Observer for NoObserver {
     fn observe(&mut self, _s: &StepSample) -> Result<Flow, ObserverError> {
         Ok(Flow::Continue)
     }
+
+    fn sample_every(&self) -> u64 {
+        0
+    }
 }
 
 /// Feeds every sample to each observer in turn (stops if any asks to).
@@ -754,6 +761,12 @@ impl Observer for Observers<'_> {
         }
         Ok(flow)
     }
+
+    fn sample_every(&self) -> u64 {
+        self.0
+            .iter()
+            .fold(0, |k, o| ridesim_solver::gcd(k, o.sample_every()))
+    }
 }
 
 /// Stops the drive once the token is cancelled (looked at every few thousand steps).
@@ -767,6 +780,14 @@ impl Observer for CancelCheck<'_> {
                 Ok(Flow::Stop)
             }
             _ => Ok(Flow::Continue),
+        }
+    }
+
+    fn sample_every(&self) -> u64 {
+        if self.0.is_some() {
+            CANCEL_CHECK_STEPS
+        } else {
+            0
         }
     }
 }

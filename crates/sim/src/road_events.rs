@@ -116,6 +116,10 @@ impl Observer for EventObservers {
         }
         Ok(Flow::Continue)
     }
+
+    fn sample_every(&self) -> u64 {
+        if self.events.is_empty() { 0 } else { 1 }
+    }
 }
 
 /// One line describing an event, e.g. `bump 50 mm × 0.6 m at 150 m (both tracks)`.

@@ -7,11 +7,18 @@
 //! interpolant of a class C profile at 72 km/h (v·dt = 0.4 Δx: the road rate jumps at the
 //! profile's nodes, which the tire-damped wheels pass in 40 % of the steps and which the
 //! integrator and the statistics resolve inside the step).
+//!
+//! `newmark_*` and `rk4_*` run [`Integrator::run_with_statistics`] (Newmark's fast path; RK4
+//! has none and runs the general loop); `newmark_general_*` the general path of the same
+//! drive (`with_fast_path(false)`: [`Integrator::run`] with the statistics observer), the
+//! figure before issue 13.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use ridesim_model::{Corners, Model, ModelOptions, WheelInput, paper_vehicle};
 use ridesim_road::{Iso8608Class, RoadSpec, WheelInputs, generate};
-use ridesim_solver::{Contact, DriveStatistics, InitialState, Integrator, Scheme, SolverOptions};
+use ridesim_solver::{
+    Contact, DriveStatistics, InitialState, Integrator, NoSamples, Scheme, SolverOptions,
+};
 use std::hint::black_box;
 
 const STEPS: u64 = 100_000;
@@ -51,9 +58,14 @@ fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("integrator");
     g.throughput(Throughput::Elements(STEPS));
     for (suffix, road, road_nodes) in [("", &sines, false), ("_profile", &profile, true)] {
-        for (name, scheme) in [
-            ("newmark", Scheme::newmark_average_acceleration()),
-            ("rk4", Scheme::Rk4),
+        for (name, scheme, fast) in [
+            ("newmark", Scheme::newmark_average_acceleration(), true),
+            (
+                "newmark_general",
+                Scheme::newmark_average_acceleration(),
+                false,
+            ),
+            ("rk4", Scheme::Rk4, true),
         ] {
             for contact in [Contact::Linear, Contact::Unilateral] {
                 let opts = SolverOptions {
@@ -65,16 +77,18 @@ fn bench(c: &mut Criterion) {
                     b.iter(|| {
                         let mut integ = Integrator::new(&model, opts)
                             .unwrap()
-                            .with_road_nodes(road_nodes);
+                            .with_road_nodes(road_nodes)
+                            .with_fast_path(fast);
                         let mut stats = DriveStatistics::new(1e-3, 0.0, model.static_tire_load_n);
                         let mut inputs = road.iter().copied();
                         integ
-                            .run(
+                            .run_with_statistics(
                                 &mut inputs,
                                 STEPS,
                                 InitialState::StaticOnRoad,
                                 SPEED_M_PER_S,
                                 &mut stats,
+                                &mut NoSamples,
                             )
                             .unwrap();
                         black_box(stats.summary())

@@ -45,6 +45,8 @@
 //! every wheel after [`Integrator::with_road_nodes`]`(false)`, and steps in which ẏ did not
 //! change are integrated by the plain scheme, bit for bit as without the node handling.
 
+mod fast;
+
 use crate::error::{SolverError, SolverResult};
 use crate::sample::{BodyState, Flow, Observer, StepSample, WheelState};
 use nalgebra::{Complex, SMatrix, SVector};
@@ -322,6 +324,8 @@ pub struct Integrator<'m> {
     /// Linear damper rate of each corner (0 where a curve replaces it), N·s/m.
     damper_rate: Vec4,
     iterations: IterationStats,
+    /// Whether [`Integrator::run_with_statistics`] may take its fast path.
+    fast_path: bool,
 }
 
 const ALL_IN_CONTACT: usize = 0b1111;
@@ -423,6 +427,7 @@ impl<'m> Integrator<'m> {
                 tolerance_m: NEWTON_TOLERANCE_M,
                 ..Default::default()
             },
+            fast_path: true,
         };
         match options.scheme {
             Scheme::Newmark { gamma, beta } => {

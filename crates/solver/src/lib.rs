@@ -47,7 +47,9 @@ pub use integrate::{
     Contact, InitialState, Integrator, IterationStats, NEWTON_MAX_ITERATIONS, NEWTON_TOLERANCE_M,
     Scheme, SolverOptions,
 };
-pub use sample::{BodyState, Flow, Observer, ObserverError, StepSample, Tee, WheelState};
+pub use sample::{
+    BodyState, Flow, NoSamples, Observer, ObserverError, StepSample, Tee, WheelState, gcd,
+};
 pub use stats::{
     BodySummary, DEFAULT_SETTLING_S, DriveStatistics, DriveSummary, SuspensionSummary, WheelSummary,
 };

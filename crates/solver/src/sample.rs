@@ -109,17 +109,42 @@ pub trait Observer {
     /// # Errors
     /// Any error aborts the drive and is returned by the solver.
     fn observe(&mut self, sample: &StepSample) -> Result<Flow, ObserverError>;
+
+    /// Which samples this observer needs: 1 (the default) every step, k > 1 only those of the
+    /// steps that are multiples of k (e.g. a cancellation check that looks every few thousand
+    /// steps), 0 none at all. [`crate::Integrator::run_with_statistics`] builds and passes only
+    /// those samples; [`crate::Integrator::run`] passes every sample whatever this says.
+    fn sample_every(&self) -> u64 {
+        1
+    }
+}
+
+/// The greatest common divisor of two [`Observer::sample_every`] values (0 = none: gcd(0, k) = k):
+/// what an observer that feeds two others asks for.
+pub fn gcd(mut a: u64, mut b: u64) -> u64 {
+    while b != 0 {
+        (a, b) = (b, a % b);
+    }
+    a
 }
 
 impl<T: Observer + ?Sized> Observer for &mut T {
     fn observe(&mut self, sample: &StepSample) -> Result<Flow, ObserverError> {
         (**self).observe(sample)
     }
+
+    fn sample_every(&self) -> u64 {
+        (**self).sample_every()
+    }
 }
 
 impl<T: Observer + ?Sized> Observer for Box<T> {
     fn observe(&mut self, sample: &StepSample) -> Result<Flow, ObserverError> {
         (**self).observe(sample)
+    }
+
+    fn sample_every(&self) -> u64 {
+        (**self).sample_every()
     }
 }
 
@@ -135,5 +160,24 @@ impl<A: Observer, B: Observer> Observer for Tee<A, B> {
         } else {
             Flow::Continue
         })
+    }
+
+    fn sample_every(&self) -> u64 {
+        gcd(self.0.sample_every(), self.1.sample_every())
+    }
+}
+
+/// An observer that needs no samples ([`Observer::sample_every`] = 0).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct NoSamples;
+
+impl Observer for NoSamples {
+    #[inline]
+    fn observe(&mut self, _sample: &StepSample) -> Result<Flow, ObserverError> {
+        Ok(Flow::Continue)
+    }
+
+    fn sample_every(&self) -> u64 {
+        0
     }
 }

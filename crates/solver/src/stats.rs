@@ -248,20 +248,43 @@ impl DriveStatistics {
     }
 }
 
-impl Observer for DriveStatistics {
-    #[inline]
-    fn observe(&mut self, s: &StepSample) -> Result<Flow, ObserverError> {
-        let aw = self.wk.filter(s.body.heave_acc_m_per_s2);
-        if s.step < self.settle_steps {
-            for w in Wheel::ALL {
-                self.wheels[w].prev_dyn = s.wheels[w].dynamic_load_n;
+/// What the statistics take from one wheel of a sample (see [`crate::WheelState`]).
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct WheelPoint {
+    pub dynamic_load_n: f64,
+    pub tire_load_n: f64,
+    pub in_contact: bool,
+    pub suspension_travel_m: f64,
+    pub load_jump_n: f64,
+    pub load_jump_at: f64,
+}
+
+impl DriveStatistics {
+    /// Whether the suspension-element statistics are accumulated (they need the element
+    /// forces of the samples).
+    pub(crate) fn suspension_elements(&self) -> bool {
+        self.suspension
+    }
+
+    /// Accumulates one step from its body accelerations (heave, roll, pitch) and wheels: the
+    /// whole of [`Observer::observe`] but the suspension-element statistics, in the same
+    /// order of operations (the fast Newmark path calls it without building a sample).
+    #[inline(always)]
+    pub(crate) fn accumulate(
+        &mut self,
+        step: u64,
+        [heave, roll, pitch]: [f64; 3],
+        wheels: &[WheelPoint; 4],
+    ) -> bool {
+        let aw = self.wk.filter(heave);
+        if step < self.settle_steps {
+            for (acc, ws) in self.wheels.0.iter_mut().zip(wheels) {
+                acc.prev_dyn = ws.dynamic_load_n;
             }
-            return Ok(Flow::Continue);
+            return false;
         }
         self.n += 1;
-        for w in Wheel::ALL {
-            let ws = &s.wheels[w];
-            let acc = &mut self.wheels[w];
+        for (acc, ws) in self.wheels.0.iter_mut().zip(wheels) {
             let f1 = ws.dynamic_load_n;
             acc.dyn2 += f1 * f1;
             if ws.load_jump_n != 0.0 {
@@ -274,7 +297,39 @@ impl Observer for DriveStatistics {
             }
             acc.travel2 += ws.suspension_travel_m * ws.suspension_travel_m;
             acc.travel_max = acc.travel_max.max(ws.suspension_travel_m.abs());
-            if self.suspension {
+        }
+        self.heave2 += heave * heave;
+        self.wk2 += aw * aw;
+        self.wk4 += aw * aw * aw * aw;
+        self.roll2 += roll * roll;
+        self.pitch2 += pitch * pitch;
+        true
+    }
+}
+
+impl Observer for DriveStatistics {
+    #[inline]
+    fn observe(&mut self, s: &StepSample) -> Result<Flow, ObserverError> {
+        let points = s.wheels.0.map(|w| WheelPoint {
+            dynamic_load_n: w.dynamic_load_n,
+            tire_load_n: w.tire_load_n,
+            in_contact: w.in_contact,
+            suspension_travel_m: w.suspension_travel_m,
+            load_jump_n: w.load_jump_n,
+            load_jump_at: w.load_jump_at,
+        });
+        let b = &s.body;
+        let evaluated = self.accumulate(
+            s.step,
+            [
+                b.heave_acc_m_per_s2,
+                b.roll_acc_rad_per_s2,
+                b.pitch_acc_rad_per_s2,
+            ],
+            &points,
+        );
+        if evaluated && self.suspension {
+            for (acc, ws) in self.wheels.0.iter_mut().zip(&s.wheels.0) {
                 let e = &mut acc.susp;
                 if ws.bump_stop_force_n > 0.0 {
                     e.bump_steps += 1;
@@ -290,12 +345,6 @@ impl Observer for DriveStatistics {
                 e.damper_reb_max = e.damper_reb_max.max(-ws.damper_force_n);
             }
         }
-        let b = &s.body;
-        self.heave2 += b.heave_acc_m_per_s2 * b.heave_acc_m_per_s2;
-        self.wk2 += aw * aw;
-        self.wk4 += aw * aw * aw * aw;
-        self.roll2 += b.roll_acc_rad_per_s2 * b.roll_acc_rad_per_s2;
-        self.pitch2 += b.pitch_acc_rad_per_s2 * b.pitch_acc_rad_per_s2;
         Ok(Flow::Continue)
     }
 }

@@ -1,0 +1,569 @@
+//! The fast Newmark path of [`Integrator::run_with_statistics`]: the same scheme, contact
+//! patterns, road-node handling and statistics as [`Integrator::run`] with the drive
+//! statistics observer, for a model without nonlinear suspension elements, in a loop built for
+//! the machine (x86-64 with AVX2 and FMA, detected at run time; elsewhere the general path):
+//!
+//! - the state lives in six 4-lane registers (q, v, a, each as body = heave, roll, pitch, 0
+//!   and wheels = FL, FR, RL, RR); the step's one dense product `u₁ = W f + B₁ q + B₂ v + B₃ a`
+//!   (7 × 25) is 50 fused multiply–adds on pre-split columns, summed in three partial sums
+//!   so that the step-to-step dependency chain is seven deep;
+//! - Newmark's a₁ and v₁ are one fused multiply–add each from u₁ − q and a part computed from
+//!   the step start off the chain; the tire loads and the contact pattern (a compare and a
+//!   move-mask) are 4-lane operations;
+//! - the inputs are pulled a block of steps at a time and the statistics run over a block at a
+//!   time from what the steps recorded (no [`crate::StepSample`] is built); other observers get
+//!   samples only at the steps their [`crate::Observer::sample_every`] asks for.
+//!
+//! The product's summation order and fused roundings change results in the last bits (the
+//! tests `fast_path.rs` bound them against the general path: statistics within 1e-12
+//! relative); the rest is the general path's operations.
+
+use super::{ALL_IN_CONTACT, Integrator, Pattern, Scheme};
+use crate::error::{SolverError, SolverResult};
+use crate::sample::{Flow, Observer};
+use crate::stats::{DriveStatistics, WheelPoint};
+use crate::{Contact, InitialState};
+use ridesim_model::{Corners, Dof, Vec7, Wheel, WheelInput};
+
+/// A state vector in the fast path's lanes: heave, roll, pitch, a zero lane, then the wheels
+/// FL, FR, RL, RR.
+type V8 = [f64; 8];
+
+/// The fast path's lane of each DOF row of the model (heave, roll, pitch, FL, FR, RL, RR).
+const LANE: [usize; 7] = [0, 1, 2, 4, 5, 6, 7];
+
+/// Steps integrated before the statistics take them in.
+const BLOCK: usize = 256;
+
+/// What the statistics take from one step.
+#[derive(Clone, Copy, Default)]
+struct Record {
+    q: V8,
+    a: V8,
+    loads: [f64; 4],
+    jump: [f64; 4],
+    jump_at: [f64; 4],
+}
+
+fn to_lanes(x: &Vec7) -> V8 {
+    let mut o = [0.0; 8];
+    for r in 0..7 {
+        o[LANE[r]] = x[r];
+    }
+    o
+}
+
+impl Integrator<'_> {
+    /// Runs a drive like [`Integrator::run`] with `stats` and `observer` as the observers
+    /// (statistics first), on the fast path where it applies (Newmark, no nonlinear
+    /// suspension element, `stats` without suspension-element statistics; the module docs):
+    /// the same results to the last bits (1e-12 relative in the tests), the same
+    /// statistics, several times faster. `observer` sees the samples its
+    /// [`Observer::sample_every`] asks for (every sample, by default). Elsewhere it is
+    /// `run(inputs, steps, initial, speed_m_per_s, &mut Tee(stats, observer))`.
+    ///
+    /// # Errors
+    /// As [`Integrator::run`].
+    pub fn run_with_statistics(
+        &mut self,
+        inputs: &mut dyn Iterator<Item = Corners<WheelInput>>,
+        steps: u64,
+        initial: InitialState,
+        speed_m_per_s: f64,
+        stats: &mut DriveStatistics,
+        observer: &mut dyn Observer,
+    ) -> SolverResult<u64> {
+        let fast = self.fast_path
+            && self.nonlinear.is_none()
+            && !stats.suspension_elements()
+            && matches!(self.options.scheme, Scheme::Newmark { .. });
+        if !fast {
+            return self.run(
+                inputs,
+                steps,
+                initial,
+                speed_m_per_s,
+                &mut crate::Tee(stats, observer),
+            );
+        }
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        {
+            // SAFETY: the CPU has AVX2 and FMA (just detected), all that `run_avx2_fma`
+            // requires.
+            #[allow(unsafe_code)]
+            return unsafe {
+                avx2::run(self, inputs, steps, initial, speed_m_per_s, stats, observer)
+            };
+        }
+        self.run(
+            inputs,
+            steps,
+            initial,
+            speed_m_per_s,
+            &mut crate::Tee(stats, observer),
+        )
+    }
+
+    /// Whether [`Integrator::run_with_statistics`] may take the fast path (default `true`;
+    /// `false` makes it the general path, for comparisons).
+    pub fn with_fast_path(mut self, on: bool) -> Self {
+        self.fast_path = on;
+        self
+    }
+
+    /// The statistics of the block's steps `first..first + records.len()`.
+    #[inline]
+    fn block_statistics(
+        &self,
+        first: u64,
+        records: &[Record],
+        corner_xy: &[(f64, f64); 4],
+        stats: &mut DriveStatistics,
+    ) {
+        for (k, rec) in records.iter().enumerate() {
+            let q = &rec.q;
+            let mut points = [WheelPoint::default(); 4];
+            for i in 0..4 {
+                let (x_m, y_m) = corner_xy[i];
+                let body_corner = q[0] + y_m * q[1] - x_m * q[2];
+                let total = match self.options.contact {
+                    Contact::Linear => rec.loads[i],
+                    Contact::Unilateral => rec.loads[i].max(0.0),
+                };
+                points[i] = WheelPoint {
+                    dynamic_load_n: total - self.static_load[i],
+                    tire_load_n: total,
+                    in_contact: rec.loads[i] > 0.0,
+                    suspension_travel_m: body_corner - q[4 + i],
+                    load_jump_n: rec.jump[i],
+                    load_jump_at: rec.jump_at[i],
+                };
+            }
+            stats.accumulate(first + k as u64, [rec.a[0], rec.a[1], rec.a[2]], &points);
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[allow(unsafe_code)]
+mod avx2 {
+    //! The AVX2 + FMA loop (`unsafe` only for the two conversions between `__m256d` and
+    //! `[f64; 4]`, and its callers' promise that the CPU has the features).
+
+    use super::*;
+    use std::arch::x86_64::*;
+
+    #[inline(always)]
+    fn arr(x: __m256d) -> [f64; 4] {
+        // SAFETY: `__m256d` and `[f64; 4]` have the same size and every bit pattern is valid
+        // for both.
+        unsafe { std::mem::transmute::<__m256d, [f64; 4]>(x) }
+    }
+
+    #[inline(always)]
+    fn vec(x: [f64; 4]) -> __m256d {
+        // SAFETY: as for `arr`.
+        unsafe { std::mem::transmute::<[f64; 4], __m256d>(x) }
+    }
+
+    /// One contact pattern's step matrix as (body half, wheel half) columns: f₀…f₃, then q,
+    /// v and a by DOF (heave, roll, pitch, FL, FR, RL, RR).
+    struct Cols([[__m256d; 2]; 25]);
+
+    fn cols(p: &Pattern) -> Cols {
+        let half = |c: &dyn Fn(usize) -> f64| -> [__m256d; 2] {
+            [vec([c(0), c(1), c(2), 0.0]), vec([c(3), c(4), c(5), c(6)])]
+        };
+        let mut out = [[vec([0.0; 4]); 2]; 25];
+        for j in 0..4 {
+            out[j] = half(&|r| p.w[(r, j)]);
+        }
+        for d in 0..7 {
+            out[4 + d] = half(&|r| p.b1[(r, d)]);
+            out[11 + d] = half(&|r| p.b2[(r, d)]);
+            out[18 + d] = half(&|r| p.b3[(r, d)]);
+        }
+        Cols(out)
+    }
+
+    /// The 4-lane state of one vector (body, wheels).
+    #[derive(Clone, Copy)]
+    struct S {
+        b: __m256d,
+        w: __m256d,
+    }
+
+    impl S {
+        fn from7(x: &Vec7) -> S {
+            S {
+                b: vec([x[0], x[1], x[2], 0.0]),
+                w: vec([x[3], x[4], x[5], x[6]]),
+            }
+        }
+        fn to7(self) -> Vec7 {
+            let (b, w) = (arr(self.b), arr(self.w));
+            Vec7::from_column_slice(&[b[0], b[1], b[2], w[0], w[1], w[2], w[3]])
+        }
+        fn lanes(self) -> V8 {
+            let (b, w) = (arr(self.b), arr(self.w));
+            [b[0], b[1], b[2], b[3], w[0], w[1], w[2], w[3]]
+        }
+    }
+
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    fn bc<const L: i32>(x: __m256d) -> __m256d {
+        _mm256_permute4x64_pd::<L>(x)
+    }
+
+    /// `acc + col · x` for both halves.
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    fn madd(acc: [__m256d; 2], col: &[__m256d; 2], x: __m256d) -> [__m256d; 2] {
+        [
+            _mm256_fmadd_pd(col[0], x, acc[0]),
+            _mm256_fmadd_pd(col[1], x, acc[1]),
+        ]
+    }
+
+    /// `W f + B₁ q + B₂ v + B₃ a`.
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    fn product(m: &Cols, f: __m256d, q: S, v: S, a: S) -> S {
+        let c = &m.0;
+        let z = _mm256_setzero_pd();
+        // f and the q terms (f is known before the step's state).
+        let mut s1 = [z, z];
+        s1 = madd(s1, &c[0], bc::<0x00>(f));
+        s1 = madd(s1, &c[1], bc::<0x55>(f));
+        s1 = madd(s1, &c[2], bc::<0xAA>(f));
+        s1 = madd(s1, &c[3], bc::<0xFF>(f));
+        let mut s2 = [z, z];
+        let mut s3 = [z, z];
+        macro_rules! dof {
+            ($acc:ident, $base:expr, $x:expr) => {
+                $acc = madd($acc, &c[$base], bc::<0x00>($x.b));
+                $acc = madd($acc, &c[$base + 1], bc::<0x55>($x.b));
+                $acc = madd($acc, &c[$base + 2], bc::<0xAA>($x.b));
+                $acc = madd($acc, &c[$base + 3], bc::<0x00>($x.w));
+                $acc = madd($acc, &c[$base + 4], bc::<0x55>($x.w));
+                $acc = madd($acc, &c[$base + 5], bc::<0xAA>($x.w));
+                $acc = madd($acc, &c[$base + 6], bc::<0xFF>($x.w));
+            };
+        }
+        dof!(s1, 4, q);
+        dof!(s2, 11, v);
+        dof!(s3, 18, a);
+        S {
+            b: _mm256_add_pd(_mm256_add_pd(s1[0], s2[0]), s3[0]),
+            w: _mm256_add_pd(_mm256_add_pd(s1[1], s2[1]), s3[1]),
+        }
+    }
+
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    fn finite_sum(xs: [__m256d; 3]) -> __m256d {
+        let d = |x: __m256d| _mm256_sub_pd(x, x);
+        _mm256_add_pd(_mm256_add_pd(d(xs[0]), d(xs[1])), d(xs[2]))
+    }
+
+    /// Whether every lane is finite (x − x is 0 for a finite x, NaN otherwise).
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    fn all_finite(x: __m256d) -> bool {
+        let nan = _mm256_cmp_pd::<_CMP_UNORD_Q>(x, x);
+        _mm256_movemask_pd(nan) == 0
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) fn run(
+        me: &mut Integrator<'_>,
+        inputs: &mut dyn Iterator<Item = Corners<WheelInput>>,
+        steps: u64,
+        initial: InitialState,
+        speed_m_per_s: f64,
+        stats: &mut DriveStatistics,
+        observer: &mut dyn Observer,
+    ) -> SolverResult<u64> {
+        let Scheme::Newmark { gamma, beta } = me.options.scheme else {
+            unreachable!("the fast path is Newmark's");
+        };
+        let dt = me.options.dt_s;
+        let every = observer.sample_every();
+        let corner_xy = Wheel::ALL.map(|w| {
+            let c = &me.model.corners[w];
+            (c.x_m, c.y_m)
+        });
+        let kt_a: [f64; 4] = me.kt.into();
+        let ct_a: [f64; 4] = me.ct.into();
+        let st_a: [f64; 4] = me.static_load.into();
+        let (kt, ct, st) = (vec(kt_a), vec(ct_a), vec(st_a));
+        let neg_st = _mm256_sub_pd(_mm256_setzero_pd(), st);
+        let minv_w = vec([me.minv[3], me.minv[4], me.minv[5], me.minv[6]]);
+        let unilateral = me.options.contact == Contact::Unilateral;
+        let masks: [__m256d; 16] = std::array::from_fn(|p| {
+            vec(std::array::from_fn(|i| {
+                if p & (1 << i) != 0 {
+                    f64::from_bits(u64::MAX)
+                } else {
+                    0.0
+                }
+            }))
+        });
+        let fast: Vec<Cols> = (0..16)
+            .map(|p| {
+                if unilateral || p == ALL_IN_CONTACT {
+                    let pat = *me.pattern(p);
+                    cols(&pat)
+                } else {
+                    Cols([[_mm256_setzero_pd(); 2]; 25])
+                }
+            })
+            .collect();
+
+        let first = inputs
+            .next()
+            .ok_or(SolverError::InputExhausted { step: 0, steps })?;
+        let mut y = first.0.map(|w| w.z_m);
+        let mut yd = first.0.map(|w| w.zdot_m_per_s);
+        let (q0, v0) = match initial {
+            InitialState::StaticOnRoad => {
+                let rhs = me.model.road_stiffness * super::super::Vec4::from(y);
+                let q = me
+                    .model
+                    .stiffness
+                    .cholesky()
+                    .map(|ch| ch.solve(&rhs))
+                    .ok_or_else(|| SolverError::Numerical("K not positive definite".into()))?;
+                (q, Vec7::zeros())
+            }
+            InitialState::Given { q, v } => (q, v),
+        };
+        let (a0, l0) = me.acceleration(&q0, &v0, &y.into(), &yd.into());
+        let (mut q, mut v, mut a) = (S::from7(&q0), S::from7(&v0), S::from7(&a0));
+        let mut loads = vec(l0.into());
+        let mut records = vec![Record::default(); BLOCK];
+        records[0] = Record {
+            q: to_lanes(&q0),
+            a: to_lanes(&a0),
+            loads: l0.into(),
+            ..Default::default()
+        };
+        me.block_statistics(0, &records[..1], &corner_xy, stats);
+        if every != 0
+            && me.emit(
+                0,
+                speed_m_per_s,
+                (&q0, &v0, &a0),
+                (&y.into(), &yd.into()),
+                &l0,
+                None,
+                observer,
+            )? == Flow::Stop
+        {
+            return Ok(0);
+        }
+        let zero = _mm256_setzero_pd();
+        let pattern_of = |l: __m256d| -> usize {
+            if unilateral {
+                _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_GT_OQ>(l, zero)) as usize
+            } else {
+                ALL_IN_CONTACT
+            }
+        };
+        let set1 = |x: f64| _mm256_set1_pd(x);
+        // Newmark: a₁ = c_u (u₁ − u) − (c_v v + c_a a), v₁ = k_u (u₁ − u) + (k_v v + k_a a).
+        let c_u = set1(1.0 / (beta * dt * dt));
+        let c_v = set1(1.0 / (beta * dt));
+        let c_a = set1(1.0 / (2.0 * beta) - 1.0);
+        let k_u = set1(gamma / (beta * dt));
+        let k_v = set1(1.0 - gamma / beta);
+        let k_a = set1(dt * (1.0 - gamma / (2.0 * beta)));
+        let mut pattern = pattern_of(loads);
+        let mut block = [[[0.0; 4]; 2]; BLOCK];
+        let mut step = 0u64;
+        while step < steps {
+            let n = (steps - step).min(BLOCK as u64) as usize;
+            // Pull the block's inputs (a shortage is reported at its step, after the steps
+            // before it are done).
+            let mut have = 0;
+            for slot in block.iter_mut().take(n) {
+                let Some(next) = inputs.next() else { break };
+                *slot = [next.0.map(|w| w.z_m), next.0.map(|w| w.zdot_m_per_s)];
+                have += 1;
+            }
+            let block_first = step + 1;
+            let mut done = 0;
+            let mut outcome: Option<SolverResult<u64>> = None;
+            for &[y1, yd1] in &block[..have] {
+                step += 1;
+                let (y1v, yd1v) = (vec(y1), vec(yd1));
+                if !all_finite(finite_sum([y1v, yd1v, zero]))
+                    && let Some(w) = Wheel::ALL
+                        .iter()
+                        .find(|w| !(y1[w.index()].is_finite() && yd1[w.index()].is_finite()))
+                {
+                    outcome = Some(Err(SolverError::NonFiniteInput {
+                        step,
+                        t_s: step as f64 * dt,
+                        wheel: w.key(),
+                    }));
+                    break;
+                }
+                let road_force = _mm256_add_pd(_mm256_mul_pd(kt, y1v), _mm256_mul_pd(ct, yd1v));
+                let changed =
+                    _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_NEQ_UQ>(yd1v, vec(yd))) as usize;
+                let nodes = changed & me.node_wheels;
+                let node_info = (nodes != 0).then(|| {
+                    me.step_nodes(
+                        nodes,
+                        (&y.into(), &yd.into()),
+                        (&y1.into(), &yd1.into()),
+                        &arr(loads).into(),
+                    )
+                });
+                let rate_excess = node_info.as_ref().map(|n| {
+                    let (yv, ydv, y1n, yd1n) = (
+                        super::super::Vec4::from(y),
+                        super::super::Vec4::from(yd),
+                        super::super::Vec4::from(y1),
+                        super::super::Vec4::from(yd1),
+                    );
+                    let e: [f64; 4] = ((y1n - yv) / dt - ydv * (1.0 - gamma) - yd1n * gamma)
+                        .component_mul(&me.ct)
+                        .component_mul(&super::super::lanes(n.nodes))
+                        .map(|x| x / gamma)
+                        .into();
+                    vec(e)
+                });
+                // Off the step-to-step chain: the parts of a₁ and v₁ from the step start.
+                let a_part = S {
+                    b: _mm256_fmadd_pd(c_a, a.b, _mm256_mul_pd(c_v, v.b)),
+                    w: _mm256_fmadd_pd(c_a, a.w, _mm256_mul_pd(c_v, v.w)),
+                };
+                let v_part = S {
+                    b: _mm256_fmadd_pd(k_a, a.b, _mm256_mul_pd(k_v, v.b)),
+                    w: _mm256_fmadd_pd(k_a, a.w, _mm256_mul_pd(k_v, v.w)),
+                };
+                let contact_force = match rate_excess {
+                    Some(e) => _mm256_add_pd(road_force, e),
+                    None => road_force,
+                };
+                let mut p = pattern;
+                let mut consistent = false;
+                let mut pass = 0;
+                let (u1, v1, a1, l1) = loop {
+                    let f = _mm256_blendv_pd(neg_st, contact_force, masks[p]);
+                    let u1 = product(&fast[p], f, q, v, a);
+                    let db = _mm256_sub_pd(u1.b, q.b);
+                    let dw = _mm256_sub_pd(u1.w, q.w);
+                    let a1 = S {
+                        b: _mm256_fmsub_pd(c_u, db, a_part.b),
+                        w: _mm256_fmsub_pd(c_u, dw, a_part.w),
+                    };
+                    let v1 = S {
+                        b: _mm256_fmadd_pd(k_u, db, v_part.b),
+                        w: _mm256_fmadd_pd(k_u, dw, v_part.w),
+                    };
+                    let l1 = _mm256_add_pd(
+                        _mm256_add_pd(st, _mm256_mul_pd(kt, _mm256_sub_pd(y1v, u1.w))),
+                        _mm256_mul_pd(ct, _mm256_sub_pd(yd1v, v1.w)),
+                    );
+                    let p_new = pattern_of(l1);
+                    pass += 1;
+                    if p_new == p {
+                        consistent = true;
+                        break (u1, v1, a1, l1);
+                    }
+                    if pass == 6 {
+                        break (u1, v1, a1, l1);
+                    }
+                    p = p_new;
+                };
+                q = u1;
+                v = v1;
+                if consistent {
+                    a = a1;
+                    if let Some(e) = rate_excess {
+                        let e = _mm256_and_pd(e, masks[p]);
+                        a.w = _mm256_sub_pd(a.w, _mm256_mul_pd(minv_w, e));
+                    }
+                    loads = l1;
+                } else {
+                    let (acc, l) = me.acceleration(&q.to7(), &v.to7(), &y1.into(), &yd1.into());
+                    a = S::from7(&acc);
+                    loads = vec(l.into());
+                }
+                pattern = pattern_of(loads);
+                y = y1;
+                yd = yd1;
+                let fin = _mm256_add_pd(finite_sum([q.b, v.b, a.b]), finite_sum([q.w, v.w, a.w]));
+                if !all_finite(fin) {
+                    let (q7, v7, a7) = (q.to7(), v.to7(), a.to7());
+                    let r = (0..7)
+                        .find(|&r| !(q7[r].is_finite() && v7[r].is_finite() && a7[r].is_finite()))
+                        .unwrap_or(0);
+                    outcome = Some(Err(SolverError::Diverged {
+                        step,
+                        t_s: step as f64 * dt,
+                        dof: Dof::ALL[r].key(),
+                    }));
+                    break;
+                }
+                let load_arr = arr(loads);
+                let rec = &mut records[done];
+                *rec = Record {
+                    q: q.lanes(),
+                    a: a.lanes(),
+                    loads: load_arr,
+                    ..Default::default()
+                };
+                if let Some(nd) = &node_info {
+                    for i in 0..4 {
+                        if nd.nodes & (1 << i) != 0
+                            && (!unilateral || (nd.loads[i] > 0.0 && load_arr[i] > 0.0))
+                        {
+                            rec.jump[i] = nd.jump[i];
+                            rec.jump_at[i] = nd.at[i];
+                        }
+                    }
+                }
+                done += 1;
+                if every != 0 && step.is_multiple_of(every) {
+                    match me.emit(
+                        step,
+                        speed_m_per_s,
+                        (&q.to7(), &v.to7(), &a.to7()),
+                        (&y.into(), &yd.into()),
+                        &load_arr.into(),
+                        node_info.as_ref(),
+                        observer,
+                    ) {
+                        Ok(Flow::Continue) => {}
+                        Ok(Flow::Stop) => {
+                            outcome = Some(Ok(step));
+                            break;
+                        }
+                        Err(e) => {
+                            outcome = Some(Err(e));
+                            break;
+                        }
+                    }
+                }
+            }
+            me.block_statistics(block_first, &records[..done], &corner_xy, stats);
+            if let Some(o) = outcome {
+                return o;
+            }
+            if have < n {
+                return Err(SolverError::InputExhausted {
+                    step: step + 1,
+                    steps,
+                });
+            }
+        }
+        Ok(steps)
+    }
+}
