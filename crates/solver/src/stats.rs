@@ -117,16 +117,18 @@ impl DriveSummary {
     }
 }
 
+/// The per-wheel accumulators, one lane per wheel (FL, FR, RL, RR), so that a step's four
+/// wheels are four lanes of the same operations.
 #[derive(Clone, Copy, Debug, Default)]
-struct WheelAcc {
-    dyn2: f64,
+pub(crate) struct WheelsAcc {
+    pub(crate) dyn2: [f64; 4],
     /// Dynamic load at the previous sample, N.
-    prev_dyn: f64,
-    min_load: f64,
-    zero: u64,
-    travel2: f64,
-    travel_max: f64,
-    susp: SuspensionAcc,
+    pub(crate) prev_dyn: [f64; 4],
+    pub(crate) min_load: [f64; 4],
+    pub(crate) zero: [u64; 4],
+    pub(crate) travel2: [f64; 4],
+    pub(crate) travel_max: [f64; 4],
+    susp: [SuspensionAcc; 4],
 }
 
 #[derive(Clone, Copy, Debug, Default)]
@@ -145,16 +147,16 @@ struct SuspensionAcc {
 #[derive(Clone, Debug)]
 pub struct DriveStatistics {
     dt_s: f64,
-    settle_steps: u64,
+    pub(crate) settle_steps: u64,
     static_load_n: Corners<f64>,
-    wk: WkFilter,
-    n: u64,
-    wheels: Corners<WheelAcc>,
-    heave2: f64,
-    wk2: f64,
-    wk4: f64,
-    roll2: f64,
-    pitch2: f64,
+    pub(crate) wk: WkFilter,
+    pub(crate) n: u64,
+    pub(crate) wheels: WheelsAcc,
+    pub(crate) heave2: f64,
+    pub(crate) wk2: f64,
+    pub(crate) wk4: f64,
+    pub(crate) roll2: f64,
+    pub(crate) pitch2: f64,
     suspension: bool,
 }
 
@@ -167,12 +169,10 @@ impl DriveStatistics {
             static_load_n,
             wk: WkFilter::new(dt_s),
             n: 0,
-            wheels: Corners(
-                [WheelAcc {
-                    min_load: f64::INFINITY,
-                    ..Default::default()
-                }; 4],
-            ),
+            wheels: WheelsAcc {
+                min_load: [f64::INFINITY; 4],
+                ..Default::default()
+            },
             heave2: 0.0,
             wk2: 0.0,
             wk4: 0.0,
@@ -201,21 +201,22 @@ impl DriveStatistics {
         let wheels = Wheel::ALL
             .iter()
             .map(|&w| {
-                let a = &self.wheels[w];
+                let a = &self.wheels;
+                let i = w.index();
                 let st = self.static_load_n[w];
-                let dyn_rms = rms(a.dyn2);
+                let dyn_rms = rms(a.dyn2[i]);
                 (
                     w.key().to_string(),
                     WheelSummary {
                         static_load_n: st,
                         dynamic_load_rms_n: dyn_rms,
                         dlc: dyn_rms / st,
-                        min_load_n: Some(if self.n > 0 { a.min_load } else { st }),
-                        lift_off_fraction: a.zero as f64 / n,
-                        suspension_travel_rms_m: rms(a.travel2),
-                        suspension_travel_max_m: Some(a.travel_max),
+                        min_load_n: Some(if self.n > 0 { a.min_load[i] } else { st }),
+                        lift_off_fraction: a.zero[i] as f64 / n,
+                        suspension_travel_rms_m: rms(a.travel2[i]),
+                        suspension_travel_max_m: Some(a.travel_max[i]),
                         suspension_elements: self.suspension.then(|| {
-                            let e = &a.susp;
+                            let e = &a.susp[i];
                             SuspensionSummary {
                                 bump_stop_contact_s: e.bump_steps as f64 * self.dt_s,
                                 bump_stop_contact_fraction: e.bump_steps as f64 / n,
@@ -248,15 +249,16 @@ impl DriveStatistics {
     }
 }
 
-/// What the statistics take from one wheel of a sample (see [`crate::WheelState`]).
+/// What the statistics take from the four wheels of a sample (see [`crate::WheelState`]), one
+/// lane per wheel.
 #[derive(Clone, Copy, Debug, Default)]
-pub(crate) struct WheelPoint {
-    pub dynamic_load_n: f64,
-    pub tire_load_n: f64,
-    pub in_contact: bool,
-    pub suspension_travel_m: f64,
-    pub load_jump_n: f64,
-    pub load_jump_at: f64,
+pub(crate) struct WheelPoints {
+    pub dynamic_load_n: [f64; 4],
+    pub tire_load_n: [f64; 4],
+    pub in_contact: [bool; 4],
+    pub suspension_travel_m: [f64; 4],
+    pub load_jump_n: [f64; 4],
+    pub load_jump_at: [f64; 4],
 }
 
 impl DriveStatistics {
@@ -274,29 +276,36 @@ impl DriveStatistics {
         &mut self,
         step: u64,
         [heave, roll, pitch]: [f64; 3],
-        wheels: &[WheelPoint; 4],
+        ws: &WheelPoints,
     ) -> bool {
         let aw = self.wk.filter(heave);
+        let acc = &mut self.wheels;
         if step < self.settle_steps {
-            for (acc, ws) in self.wheels.0.iter_mut().zip(wheels) {
-                acc.prev_dyn = ws.dynamic_load_n;
-            }
+            acc.prev_dyn = ws.dynamic_load_n;
             return false;
         }
         self.n += 1;
-        for (acc, ws) in self.wheels.0.iter_mut().zip(wheels) {
-            let f1 = ws.dynamic_load_n;
-            acc.dyn2 += f1 * f1;
-            if ws.load_jump_n != 0.0 {
-                acc.dyn2 += load_jump_excess(acc.prev_dyn, f1, ws.load_jump_n, ws.load_jump_at);
+        for i in 0..4 {
+            let f1 = ws.dynamic_load_n[i];
+            acc.dyn2[i] += f1 * f1;
+            let j = ws.load_jump_n[i];
+            if j != 0.0 {
+                acc.dyn2[i] += load_jump_excess(acc.prev_dyn[i], f1, j, ws.load_jump_at[i]);
             }
-            acc.prev_dyn = f1;
-            acc.min_load = acc.min_load.min(ws.tire_load_n);
-            if !ws.in_contact {
-                acc.zero += 1;
+            acc.prev_dyn[i] = f1;
+            // Plain compares (the samples are finite: the integrator stops at a non-finite
+            // state), cheaper than f64::min/max's NaN handling.
+            let load = ws.tire_load_n[i];
+            if load < acc.min_load[i] {
+                acc.min_load[i] = load;
             }
-            acc.travel2 += ws.suspension_travel_m * ws.suspension_travel_m;
-            acc.travel_max = acc.travel_max.max(ws.suspension_travel_m.abs());
+            acc.zero[i] += u64::from(!ws.in_contact[i]);
+            let t = ws.suspension_travel_m[i];
+            acc.travel2[i] += t * t;
+            let t_abs = t.abs();
+            if t_abs > acc.travel_max[i] {
+                acc.travel_max[i] = t_abs;
+            }
         }
         self.heave2 += heave * heave;
         self.wk2 += aw * aw;
@@ -310,14 +319,15 @@ impl DriveStatistics {
 impl Observer for DriveStatistics {
     #[inline]
     fn observe(&mut self, s: &StepSample) -> Result<Flow, ObserverError> {
-        let points = s.wheels.0.map(|w| WheelPoint {
-            dynamic_load_n: w.dynamic_load_n,
-            tire_load_n: w.tire_load_n,
-            in_contact: w.in_contact,
-            suspension_travel_m: w.suspension_travel_m,
-            load_jump_n: w.load_jump_n,
-            load_jump_at: w.load_jump_at,
-        });
+        let w = &s.wheels.0;
+        let points = WheelPoints {
+            dynamic_load_n: w.map(|w| w.dynamic_load_n),
+            tire_load_n: w.map(|w| w.tire_load_n),
+            in_contact: w.map(|w| w.in_contact),
+            suspension_travel_m: w.map(|w| w.suspension_travel_m),
+            load_jump_n: w.map(|w| w.load_jump_n),
+            load_jump_at: w.map(|w| w.load_jump_at),
+        };
         let b = &s.body;
         let evaluated = self.accumulate(
             s.step,
@@ -329,8 +339,7 @@ impl Observer for DriveStatistics {
             &points,
         );
         if evaluated && self.suspension {
-            for (acc, ws) in self.wheels.0.iter_mut().zip(&s.wheels.0) {
-                let e = &mut acc.susp;
+            for (e, ws) in self.wheels.susp.iter_mut().zip(&s.wheels.0) {
                 if ws.bump_stop_force_n > 0.0 {
                     e.bump_steps += 1;
                     e.bump_peak = e.bump_peak.max(ws.bump_stop_force_n);
@@ -357,7 +366,7 @@ impl Observer for DriveStatistics {
 /// this is J·[(1 − θ)·S_θ − θ·F₁ + J/2]. For a load that is constant apart from the jump it is
 /// exact: (1/2 − θ)(2F₀J + J²).
 #[inline]
-fn load_jump_excess(f0: f64, f1: f64, j: f64, th: f64) -> f64 {
+pub(crate) fn load_jump_excess(f0: f64, f1: f64, j: f64, th: f64) -> f64 {
     let before = f0 + th * (f1 - j - f0);
     j * ((1.0 - th) * before - th * f1 + 0.5 * j)
 }

@@ -21,7 +21,7 @@
 use super::{ALL_IN_CONTACT, Integrator, Pattern, Scheme};
 use crate::error::{SolverError, SolverResult};
 use crate::sample::{Flow, Observer};
-use crate::stats::{DriveStatistics, WheelPoint};
+use crate::stats::DriveStatistics;
 use crate::{Contact, InitialState};
 use ridesim_model::{Corners, Dof, Vec7, Wheel, WheelInput};
 
@@ -110,38 +110,6 @@ impl Integrator<'_> {
     pub fn with_fast_path(mut self, on: bool) -> Self {
         self.fast_path = on;
         self
-    }
-
-    /// The statistics of the block's steps `first..first + records.len()`.
-    #[inline]
-    fn block_statistics(
-        &self,
-        first: u64,
-        records: &[Record],
-        corner_xy: &[(f64, f64); 4],
-        stats: &mut DriveStatistics,
-    ) {
-        for (k, rec) in records.iter().enumerate() {
-            let q = &rec.q;
-            let mut points = [WheelPoint::default(); 4];
-            for i in 0..4 {
-                let (x_m, y_m) = corner_xy[i];
-                let body_corner = q[0] + y_m * q[1] - x_m * q[2];
-                let total = match self.options.contact {
-                    Contact::Linear => rec.loads[i],
-                    Contact::Unilateral => rec.loads[i].max(0.0),
-                };
-                points[i] = WheelPoint {
-                    dynamic_load_n: total - self.static_load[i],
-                    tire_load_n: total,
-                    in_contact: rec.loads[i] > 0.0,
-                    suspension_travel_m: body_corner - q[4 + i],
-                    load_jump_n: rec.jump[i],
-                    load_jump_at: rec.jump_at[i],
-                };
-            }
-            stats.accumulate(first + k as u64, [rec.a[0], rec.a[1], rec.a[2]], &points);
-        }
     }
 }
 
@@ -276,6 +244,122 @@ mod avx2 {
         _mm256_movemask_pd(nan) == 0
     }
 
+    /// The statistics of a block of steps `first..first + records.len()`: the operations of
+    /// `DriveStatistics::accumulate` with the four wheels in the four lanes (the same operations
+    /// per lane, so the same results).
+    #[target_feature(enable = "avx2,fma")]
+    fn block_statistics(
+        me: &Integrator<'_>,
+        first: u64,
+        records: &[Record],
+        corner_xy: &[(f64, f64); 4],
+        stats: &mut DriveStatistics,
+    ) {
+        let unilateral = me.options.contact == Contact::Unilateral;
+        let st = vec(me.static_load.into());
+        let xs = vec(corner_xy.map(|c| c.0));
+        let ys = vec(corner_xy.map(|c| c.1));
+        let zero = _mm256_setzero_pd();
+        let half = _mm256_set1_pd(0.5);
+        let one = _mm256_set1_pd(1.0);
+        let sign = _mm256_set1_pd(-0.0);
+        let w = &mut stats.wheels;
+        let mut dyn2 = vec(w.dyn2);
+        let mut prev = vec(w.prev_dyn);
+        let mut min_load = vec(w.min_load);
+        let mut travel2 = vec(w.travel2);
+        let mut travel_max = vec(w.travel_max);
+        let mut airborne = [0u64; 4];
+        let (mut heave2, mut wk2, mut wk4, mut roll2, mut pitch2) = (
+            stats.heave2,
+            stats.wk2,
+            stats.wk4,
+            stats.roll2,
+            stats.pitch2,
+        );
+        let mut n = stats.n;
+        for (k, rec) in records.iter().enumerate() {
+            let step = first + k as u64;
+            let q = &rec.q;
+            let corner = _mm256_sub_pd(
+                _mm256_add_pd(
+                    _mm256_set1_pd(q[0]),
+                    _mm256_mul_pd(ys, _mm256_set1_pd(q[1])),
+                ),
+                _mm256_mul_pd(xs, _mm256_set1_pd(q[2])),
+            );
+            let loads = vec(rec.loads);
+            let total = if unilateral {
+                _mm256_max_pd(loads, zero)
+            } else {
+                loads
+            };
+            let f1 = _mm256_sub_pd(total, st);
+            let aw = stats.wk.filter(rec.a[0]);
+            if step < stats.settle_steps {
+                prev = f1;
+                continue;
+            }
+            n += 1;
+            let d = _mm256_add_pd(dyn2, _mm256_mul_pd(f1, f1));
+            let j = vec(rec.jump);
+            let has_jump = _mm256_cmp_pd::<_CMP_NEQ_UQ>(j, zero);
+            dyn2 = if _mm256_movemask_pd(has_jump) != 0 {
+                // load_jump_excess, lane by lane the same operations.
+                let th = vec(rec.jump_at);
+                let before = _mm256_add_pd(
+                    prev,
+                    _mm256_mul_pd(th, _mm256_sub_pd(_mm256_sub_pd(f1, j), prev)),
+                );
+                let excess = _mm256_mul_pd(
+                    j,
+                    _mm256_add_pd(
+                        _mm256_sub_pd(
+                            _mm256_mul_pd(_mm256_sub_pd(one, th), before),
+                            _mm256_mul_pd(th, f1),
+                        ),
+                        _mm256_mul_pd(half, j),
+                    ),
+                );
+                _mm256_blendv_pd(d, _mm256_add_pd(d, excess), has_jump)
+            } else {
+                d
+            };
+            prev = f1;
+            min_load = _mm256_min_pd(total, min_load);
+            let lifted = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_NGT_UQ>(loads, zero));
+            for (i, c) in airborne.iter_mut().enumerate() {
+                *c += ((lifted >> i) & 1) as u64;
+            }
+            let t = _mm256_sub_pd(corner, vec([q[4], q[5], q[6], q[7]]));
+            travel2 = _mm256_add_pd(travel2, _mm256_mul_pd(t, t));
+            travel_max = _mm256_max_pd(_mm256_andnot_pd(sign, t), travel_max);
+            let (heave, roll, pitch) = (rec.a[0], rec.a[1], rec.a[2]);
+            heave2 += heave * heave;
+            wk2 += aw * aw;
+            wk4 += aw * aw * aw * aw;
+            roll2 += roll * roll;
+            pitch2 += pitch * pitch;
+        }
+        let w = &mut stats.wheels;
+        w.dyn2 = arr(dyn2);
+        w.prev_dyn = arr(prev);
+        w.min_load = arr(min_load);
+        w.travel2 = arr(travel2);
+        w.travel_max = arr(travel_max);
+        for (z, a) in w.zero.iter_mut().zip(airborne) {
+            *z += a;
+        }
+        (
+            stats.heave2,
+            stats.wk2,
+            stats.wk4,
+            stats.roll2,
+            stats.pitch2,
+        ) = (heave2, wk2, wk4, roll2, pitch2);
+        stats.n = n;
+    }
+
     #[allow(clippy::too_many_arguments)]
     #[target_feature(enable = "avx2,fma")]
     pub(super) fn run(
@@ -351,7 +435,7 @@ mod avx2 {
             loads: l0.into(),
             ..Default::default()
         };
-        me.block_statistics(0, &records[..1], &corner_xy, stats);
+        block_statistics(me, 0, &records[..1], &corner_xy, stats);
         if every != 0
             && me.emit(
                 0,
@@ -553,7 +637,7 @@ mod avx2 {
                     }
                 }
             }
-            me.block_statistics(block_first, &records[..done], &corner_xy, stats);
+            block_statistics(me, block_first, &records[..done], &corner_xy, stats);
             if let Some(o) = outcome {
                 return o;
             }
