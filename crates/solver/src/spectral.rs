@@ -23,7 +23,7 @@
 use crate::comfort::wk_magnitude;
 use crate::stats::{BodySummary, DriveSummary, WheelSummary};
 use nalgebra::{Complex, SMatrix};
-use ridesim_model::{Corners, Dof, Model, Wheel};
+use ridesim_model::{Corners, Dof, Frf7x4, Model, Wheel};
 use std::collections::BTreeMap;
 use std::f64::consts::PI;
 
@@ -126,8 +126,19 @@ pub fn input_cross_spectrum(
     s
 }
 
+/// `t S tᴴ` for a Hermitian S: Σ_a |t_a|² S_aa + 2 Re Σ_{a<b} t_a S_ab t̄_b (half the
+/// products of the full form).
+#[inline]
 fn quad(t: &Row4, s: &Mat4c) -> f64 {
-    (t * s * t.adjoint())[(0, 0)].re
+    let mut diag = 0.0;
+    let mut off = 0.0;
+    for a in 0..4 {
+        diag += t[a].norm_sqr() * s[(a, a)].re;
+        for b in a + 1..4 {
+            off += (t[a] * s[(a, b)] * t[b].conj()).re;
+        }
+    }
+    diag + 2.0 * off
 }
 
 /// The integration grid (temporal frequencies, Hz) of the road bands at `speed_m_per_s`.
@@ -164,8 +175,21 @@ fn point_psd(
     f: f64,
     footprint: &[f64; 4],
 ) -> Option<[f64; 12]> {
-    let w = 2.0 * PI * f;
     let h = model.frequency_response(f)?;
+    Some(point_psd_with(model, &h, road, l, speed_m_per_s, f, footprint))
+}
+
+/// [`point_psd`] from the frequency response `h` at `f`.
+fn point_psd_with(
+    model: &Model,
+    h: &Frf7x4,
+    road: &RoadSpectrum,
+    l: f64,
+    speed_m_per_s: f64,
+    f: f64,
+    footprint: &[f64; 4],
+) -> [f64; 12] {
+    let w = 2.0 * PI * f;
     let s = input_cross_spectrum(road, l, speed_m_per_s, f, footprint);
     let mut vals = [0.0; 12];
     for wh in Wheel::ALL {
@@ -191,7 +215,64 @@ fn point_psd(
     vals[9] = vals[8] * wk_magnitude(f).powi(2);
     vals[10] = quad(&acc(Dof::Roll), &s);
     vals[11] = quad(&acc(Dof::Pitch), &s);
-    Some(vals)
+    vals
+}
+
+/// The frequency responses of a model on a grid, kept for the next drives on the same grid:
+/// a study drives every road class with the same model and speed, and the road enters the
+/// spectral solution only through the input spectrum, so the responses (most of the cost) are
+/// shared. Thread-local and small (the last [`FRF_CACHE_ENTRIES`] grids); the values are the
+/// same whether they come from the cache or not.
+type FrfGrid = std::rc::Rc<Vec<Option<Frf7x4>>>;
+
+/// Grids kept per thread (about 5 MB each for the default grid with images).
+const FRF_CACHE_ENTRIES: usize = 4;
+
+thread_local! {
+    static FRF_CACHE: std::cell::RefCell<Vec<(Vec<u64>, FrfGrid)>> =
+        const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// The bits that determine the responses on a grid: the model's matrices and the grid.
+fn frf_key(model: &Model, grid: &[Vec<f64>]) -> Vec<u64> {
+    let mut k = Vec::with_capacity(4 * 49 + 2 * 28 + grid.iter().map(Vec::len).sum::<usize>());
+    for m in [&model.mass, &model.stiffness, &model.damping] {
+        k.extend(m.iter().map(|x| x.to_bits()));
+    }
+    for m in [&model.road_stiffness, &model.road_damping] {
+        k.extend(m.iter().map(|x| x.to_bits()));
+    }
+    for band in grid {
+        k.push(band.len() as u64);
+        k.extend(band.iter().map(|x| x.to_bits()));
+    }
+    k
+}
+
+fn frf_grid(model: &Model, grid: &[Vec<f64>]) -> FrfGrid {
+    let key = frf_key(model, grid);
+    if let Some(hit) = FRF_CACHE.with_borrow_mut(|c| {
+        let i = c.iter().position(|(k, _)| *k == key)?;
+        let e = c.remove(i);
+        let grid = e.1.clone();
+        c.push(e);
+        Some(grid)
+    }) {
+        return hit;
+    }
+    let values: FrfGrid = std::rc::Rc::new(
+        grid.iter()
+            .flatten()
+            .map(|&f| model.frequency_response(f))
+            .collect(),
+    );
+    FRF_CACHE.with_borrow_mut(|c| {
+        if c.len() >= FRF_CACHE_ENTRIES {
+            c.remove(0);
+        }
+        c.push((key, values.clone()));
+    });
+    values
 }
 
 /// The linear model's response spectra at chosen frequencies (one-sided PSDs): what the
@@ -260,14 +341,18 @@ pub fn expected_summary(
     let mut load = [0.0; 4];
     let mut travel = [0.0; 4];
     let (mut heave, mut wk, mut roll, mut pitch) = (0.0, 0.0, 0.0, 0.0);
-    for band in grid(road, speed_m_per_s) {
+    let grid = grid(road, speed_m_per_s);
+    let frf = frf_grid(model, &grid);
+    let mut responses = frf.iter();
+    for band in grid {
         let mut prev: Option<(f64, [f64; 12])> = None;
         for f in band {
             // The dynamic stiffness is regular for any damped model; an undamped model exactly at
             // a natural frequency has an infinite response there, and the point is skipped.
-            let Some(vals) = point_psd(model, road, l, speed_m_per_s, f, &footprint) else {
+            let Some(h) = responses.next().expect("a response per grid point") else {
                 continue;
             };
+            let vals = point_psd_with(model, h, road, l, speed_m_per_s, f, &footprint);
             if let Some((fp, pv)) = prev {
                 let df = f - fp;
                 for i in 0..4 {
