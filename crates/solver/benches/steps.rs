@@ -97,6 +97,20 @@ fn bench(c: &mut Criterion) {
             }
         }
     }
+    // The arithmetic floor: the fast path's recurrence alone (no inputs, loads, checks or
+    // statistics), Newmark, linear contact.
+    if Integrator::new(&model, SolverOptions::default())
+        .unwrap()
+        .recurrence_only(1)
+        .is_some()
+    {
+        g.bench_function("newmark_recurrence_only", |b| {
+            b.iter(|| {
+                let mut integ = Integrator::new(&model, SolverOptions::default()).unwrap();
+                black_box(integ.recurrence_only(STEPS))
+            })
+        });
+    }
     g.finish();
 }
 

@@ -105,6 +105,27 @@ impl Integrator<'_> {
         )
     }
 
+    /// The arithmetic floor of the fast path, for the benchmark: `steps` linear Newmark steps
+    /// (all wheels in contact, a constant road force) of the fast path's recurrence alone
+    /// (the 7 × 25 product and a₁, v₁; no inputs, loads, checks or statistics); returns the
+    /// final heave so that the work is not optimised away. `None` without AVX2 and FMA.
+    #[doc(hidden)]
+    pub fn recurrence_only(&mut self, steps: u64) -> Option<f64> {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        {
+            let pat = *self.pattern(ALL_IN_CONTACT);
+            let Scheme::Newmark { gamma, beta } = self.options.scheme else {
+                return None;
+            };
+            // SAFETY: the CPU has AVX2 and FMA (just detected).
+            #[allow(unsafe_code)]
+            return Some(unsafe { avx2::recurrence(&pat, self.options.dt_s, gamma, beta, steps) });
+        }
+        let _ = steps;
+        None
+    }
+
     /// Whether [`Integrator::run_with_statistics`] may take the fast path (default `true`;
     /// `false` makes it the general path, for comparisons).
     pub fn with_fast_path(mut self, on: bool) -> Self {
@@ -117,7 +138,8 @@ impl Integrator<'_> {
 #[allow(unsafe_code)]
 mod avx2 {
     //! The AVX2 + FMA loop (`unsafe` only for the two conversions between `__m256d` and
-    //! `[f64; 4]`, and its callers' promise that the CPU has the features).
+    //! `[f64; 4]`, the scalar reads of the inputs, and its callers' promise that the CPU has
+    //! the features).
 
     use super::*;
     use std::arch::x86_64::*;
@@ -133,6 +155,23 @@ mod avx2 {
     fn vec(x: [f64; 4]) -> __m256d {
         // SAFETY: as for `arr`.
         unsafe { std::mem::transmute::<[f64; 4], __m256d>(x) }
+    }
+
+    /// The heights and rates of a step's inputs, read one scalar at a time: the iterator has
+    /// just written them, often one field at a time, and wider loads that span several of
+    /// those stores would wait for them to retire (a store-forwarding stall per step).
+    #[inline]
+    fn split(c: &Corners<WheelInput>) -> [[f64; 4]; 2] {
+        let mut out = [[0.0; 4]; 2];
+        for (i, w) in c.0.iter().enumerate() {
+            // SAFETY: reads of two f64 fields through a valid reference; volatile only keeps
+            // the compiler from merging them into wider loads.
+            unsafe {
+                out[0][i] = std::ptr::read_volatile(&w.z_m);
+                out[1][i] = std::ptr::read_volatile(&w.zdot_m_per_s);
+            }
+        }
+        out
     }
 
     /// One contact pattern's step matrix as (body half, wheel half) columns: f₀…f₃, then q,
@@ -360,6 +399,49 @@ mod avx2 {
         stats.n = n;
     }
 
+    /// The recurrence alone (see `Integrator::recurrence_only`).
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) fn recurrence(p: &Pattern, dt: f64, gamma: f64, beta: f64, steps: u64) -> f64 {
+        let m = cols(p);
+        let set1 = |x: f64| _mm256_set1_pd(x);
+        let (c_u, c_v, c_a) = (
+            set1(1.0 / (beta * dt * dt)),
+            set1(1.0 / (beta * dt)),
+            set1(1.0 / (2.0 * beta) - 1.0),
+        );
+        let (k_u, k_v, k_a) = (
+            set1(gamma / (beta * dt)),
+            set1(1.0 - gamma / beta),
+            set1(dt * (1.0 - gamma / (2.0 * beta))),
+        );
+        let z = _mm256_setzero_pd();
+        let (mut q, mut v, mut a) = (S { b: z, w: z }, S { b: z, w: z }, S { b: z, w: z });
+        let f = set1(100.0);
+        for _ in 0..steps {
+            let a_part = S {
+                b: _mm256_fmadd_pd(c_a, a.b, _mm256_mul_pd(c_v, v.b)),
+                w: _mm256_fmadd_pd(c_a, a.w, _mm256_mul_pd(c_v, v.w)),
+            };
+            let v_part = S {
+                b: _mm256_fmadd_pd(k_a, a.b, _mm256_mul_pd(k_v, v.b)),
+                w: _mm256_fmadd_pd(k_a, a.w, _mm256_mul_pd(k_v, v.w)),
+            };
+            let u1 = product(&m, f, q, v, a);
+            let db = _mm256_sub_pd(u1.b, q.b);
+            let dw = _mm256_sub_pd(u1.w, q.w);
+            a = S {
+                b: _mm256_fmsub_pd(c_u, db, a_part.b),
+                w: _mm256_fmsub_pd(c_u, dw, a_part.w),
+            };
+            v = S {
+                b: _mm256_fmadd_pd(k_u, db, v_part.b),
+                w: _mm256_fmadd_pd(k_u, dw, v_part.w),
+            };
+            q = u1;
+        }
+        arr(q.b)[0]
+    }
+
     #[allow(clippy::too_many_arguments)]
     #[target_feature(enable = "avx2,fma")]
     pub(super) fn run(
@@ -475,7 +557,7 @@ mod avx2 {
             let mut have = 0;
             for slot in block.iter_mut().take(n) {
                 let Some(next) = inputs.next() else { break };
-                *slot = [next.0.map(|w| w.z_m), next.0.map(|w| w.zdot_m_per_s)];
+                *slot = split(&next);
                 have += 1;
             }
             let block_first = step + 1;
