@@ -60,6 +60,9 @@ fi
 host="$(hostname)"
 mkdir -p "$d"/{spool,state,log}
 export SLURM_CONF="$d/slurm.conf"
+# The node's memory as slurmd sees it, less a margin (a RealMemory above it drains the node);
+# memory is a scheduled resource, as on a real cluster (the sbatch scripts ask for it).
+mem_mb=$(( $(awk '/^MemTotal:/ {print int($2 / 1024)}' /proc/meminfo) - 256 ))
 cat >"$SLURM_CONF" <<EOF
 ClusterName=ridesim-test
 SlurmctldHost=$host
@@ -76,9 +79,9 @@ TaskPlugin=task/none
 JobAcctGatherType=jobacct_gather/none
 SchedulerType=sched/backfill
 SelectType=select/cons_tres
-SelectTypeParameters=CR_Core
+SelectTypeParameters=CR_Core_Memory
 ReturnToService=2
-NodeName=$host CPUs=$(nproc) State=UNKNOWN
+NodeName=$host CPUs=$(nproc) RealMemory=$mem_mb State=UNKNOWN
 PartitionName=main Nodes=$host Default=YES MaxTime=INFINITE State=UP
 EOF
 echo "== slurm: start slurmctld and slurmd ($(sbatch --version))"

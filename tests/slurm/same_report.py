@@ -3,7 +3,8 @@
 except what a sharded run cannot share with a single process (docs/cluster.md):
 
 - the wall time: `elapsed_s` and `threads` in JSON files, and the sentence
-  "Wall time X s on T thread(s)." in report.md and report.html;
+  "Wall time X s on T thread(s)[, summed over the N shards it was merged from]." in report.md
+  and report.html;
 - the command line under "Version and command line" (a merged report names the sweep's
   command; the single run its own argv, with its own --out).
 
@@ -16,7 +17,7 @@ import os
 import re
 import sys
 
-WALL = re.compile(rb"Wall time [0-9.]+ s on [0-9]+ thread\(s\)\.")
+WALL = re.compile(rb"Wall time [0-9.]+ s on [0-9]+ thread\(s\)(, summed over the [0-9]+ shards it was merged from)?\.")
 # The fenced command line of report.md and its <pre><code> rendering in report.html.
 CMD_MD = re.compile(rb"(## Version and command line\n\nridesim [^\n]*\n\n```\n)[^\n]*(\n```)")
 CMD_HTML = re.compile(rb"(Version and command line</h2>.*?<pre><code>)[^<]*(</code></pre>)", re.S)
