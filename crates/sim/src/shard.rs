@@ -1136,7 +1136,10 @@ mod tests {
         let plan = s.shard_plan(64).unwrap();
         let sizes: Vec<usize> = plan.runs.iter().map(Vec::len).collect();
         assert_eq!(sizes.iter().sum::<usize>(), 270_000);
-        assert!(sizes.iter().all(|&k| k <= crate::study::MAX_RUNS), "{sizes:?}");
+        assert!(
+            sizes.iter().all(|&k| k <= crate::study::MAX_RUNS),
+            "{sizes:?}"
+        );
         // 900 units of 300 runs over 64 shards (14 each): measured max/mean 1.0217.
         assert!(plan.imbalance() < 1.05, "{}", plan.imbalance());
         // Beyond the sweep limit: refused, naming the limit.

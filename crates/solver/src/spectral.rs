@@ -176,7 +176,15 @@ fn point_psd(
     footprint: &[f64; 4],
 ) -> Option<[f64; 12]> {
     let h = model.frequency_response(f)?;
-    Some(point_psd_with(model, &h, road, l, speed_m_per_s, f, footprint))
+    Some(point_psd_with(
+        model,
+        &h,
+        road,
+        l,
+        speed_m_per_s,
+        f,
+        footprint,
+    ))
 }
 
 /// [`point_psd`] from the frequency response `h` at `f`.
