@@ -161,7 +161,7 @@ pub struct Recorder<W: Write + Seek + Send + 'static> {
     encoder: MessageEncoder,
 }
 
-/// Batches queued for the writer thread at most (each about [`BATCH_BYTES`] of JSON).
+/// Batches queued for the writer thread at most (each about `BATCH_BYTES` of JSON).
 pub const BATCHES_IN_FLIGHT: usize = 32;
 /// JSON bytes at which a batch is handed to the writer thread.
 const BATCH_BYTES: usize = 64 * 1024;

@@ -183,8 +183,8 @@ mod avx2 {
             [vec([c(0), c(1), c(2), 0.0]), vec([c(3), c(4), c(5), c(6)])]
         };
         let mut out = [[vec([0.0; 4]); 2]; 25];
-        for j in 0..4 {
-            out[j] = half(&|r| p.w[(r, j)]);
+        for (j, o) in out.iter_mut().enumerate().take(4) {
+            *o = half(&|r| p.w[(r, j)]);
         }
         for d in 0..7 {
             out[4 + d] = half(&|r| p.b1[(r, d)]);
@@ -687,9 +687,9 @@ mod avx2 {
                     ..Default::default()
                 };
                 if let Some(nd) = &node_info {
-                    for i in 0..4 {
+                    for (i, &load) in load_arr.iter().enumerate() {
                         if nd.nodes & (1 << i) != 0
-                            && (!unilateral || (nd.loads[i] > 0.0 && load_arr[i] > 0.0))
+                            && (!unilateral || (nd.loads[i] > 0.0 && load > 0.0))
                         {
                             rec.jump[i] = nd.jump[i];
                             rec.jump_at[i] = nd.at[i];
