@@ -25,33 +25,8 @@ use crate::stats::DriveStatistics;
 use crate::{Contact, InitialState};
 use ridesim_model::{Corners, Dof, Vec7, Wheel, WheelInput};
 
-/// A state vector in the fast path's lanes: heave, roll, pitch, a zero lane, then the wheels
-/// FL, FR, RL, RR.
-type V8 = [f64; 8];
-
-/// The fast path's lane of each DOF row of the model (heave, roll, pitch, FL, FR, RL, RR).
-const LANE: [usize; 7] = [0, 1, 2, 4, 5, 6, 7];
-
-/// Steps integrated before the statistics take them in.
+/// Steps whose inputs are pulled from the stream at a time.
 const BLOCK: usize = 256;
-
-/// What the statistics take from one step.
-#[derive(Clone, Copy, Default)]
-struct Record {
-    q: V8,
-    a: V8,
-    loads: [f64; 4],
-    jump: [f64; 4],
-    jump_at: [f64; 4],
-}
-
-fn to_lanes(x: &Vec7) -> V8 {
-    let mut o = [0.0; 8];
-    for r in 0..7 {
-        o[LANE[r]] = x[r];
-    }
-    o
-}
 
 impl Integrator<'_> {
     /// Runs a drive like [`Integrator::run`] with `stats` and `observer` as the observers
@@ -212,10 +187,6 @@ mod avx2 {
             let (b, w) = (arr(self.b), arr(self.w));
             Vec7::from_column_slice(&[b[0], b[1], b[2], w[0], w[1], w[2], w[3]])
         }
-        fn lanes(self) -> V8 {
-            let (b, w) = (arr(self.b), arr(self.w));
-            [b[0], b[1], b[2], b[3], w[0], w[1], w[2], w[3]]
-        }
     }
 
     #[inline]
@@ -283,120 +254,147 @@ mod avx2 {
         _mm256_movemask_pd(nan) == 0
     }
 
-    /// The statistics of a block of steps `first..first + records.len()`: the operations of
-    /// `DriveStatistics::accumulate` with the four wheels in the four lanes (the same operations
-    /// per lane, so the same results).
-    #[target_feature(enable = "avx2,fma")]
-    fn block_statistics(
-        me: &Integrator<'_>,
-        first: u64,
-        records: &[Record],
-        corner_xy: &[(f64, f64); 4],
-        stats: &mut DriveStatistics,
-    ) {
-        let unilateral = me.options.contact == Contact::Unilateral;
-        let st = vec(me.static_load.into());
-        let xs = vec(corner_xy.map(|c| c.0));
-        let ys = vec(corner_xy.map(|c| c.1));
-        let zero = _mm256_setzero_pd();
-        let half = _mm256_set1_pd(0.5);
-        let one = _mm256_set1_pd(1.0);
-        let sign = _mm256_set1_pd(-0.0);
-        let w = &mut stats.wheels;
-        let mut dyn2 = vec(w.dyn2);
-        let mut prev = vec(w.prev_dyn);
-        let mut min_load = vec(w.min_load);
-        let mut travel2 = vec(w.travel2);
-        let mut travel_max = vec(w.travel_max);
-        let mut airborne = [0u64; 4];
-        let (mut heave2, mut wk2, mut wk4, mut roll2, mut pitch2) = (
-            stats.heave2,
-            stats.wk2,
-            stats.wk4,
-            stats.roll2,
-            stats.pitch2,
-        );
-        let mut n = stats.n;
-        for (k, rec) in records.iter().enumerate() {
-            let step = first + k as u64;
-            let q = &rec.q;
-            let corner = _mm256_sub_pd(
-                _mm256_add_pd(
-                    _mm256_set1_pd(q[0]),
-                    _mm256_mul_pd(ys, _mm256_set1_pd(q[1])),
-                ),
-                _mm256_mul_pd(xs, _mm256_set1_pd(q[2])),
-            );
-            let loads = vec(rec.loads);
-            let total = if unilateral {
+    /// The running statistics in registers: the operations of `DriveStatistics::accumulate`
+    /// with the four wheels in the four lanes (the same operations per lane, in the same
+    /// order, so the same results), taken step by step inside the integration loop, where
+    /// they fill the latency of the step-to-step chain.
+    struct Acc {
+        unilateral: bool,
+        settle_steps: u64,
+        st: __m256d,
+        xs: __m256d,
+        ys: __m256d,
+        dyn2: __m256d,
+        prev: __m256d,
+        min_load: __m256d,
+        travel2: __m256d,
+        travel_max: __m256d,
+        /// Steps without contact per wheel (−1 added per such step: integer lanes).
+        airborne: __m256i,
+        /// heave², roll², pitch² sums in the body lanes.
+        body2: __m256d,
+        wk2: f64,
+        wk4: f64,
+        n: u64,
+    }
+
+    impl Acc {
+        #[target_feature(enable = "avx2,fma")]
+        fn load(me: &Integrator<'_>, corner_xy: &[(f64, f64); 4], stats: &DriveStatistics) -> Acc {
+            let w = &stats.wheels;
+            Acc {
+                unilateral: me.options.contact == Contact::Unilateral,
+                settle_steps: stats.settle_steps,
+                st: vec(me.static_load.into()),
+                xs: vec(corner_xy.map(|c| c.0)),
+                ys: vec(corner_xy.map(|c| c.1)),
+                dyn2: vec(w.dyn2),
+                prev: vec(w.prev_dyn),
+                min_load: vec(w.min_load),
+                travel2: vec(w.travel2),
+                travel_max: vec(w.travel_max),
+                airborne: _mm256_setzero_si256(),
+                body2: vec([stats.heave2, stats.roll2, stats.pitch2, 0.0]),
+                wk2: stats.wk2,
+                wk4: stats.wk4,
+                n: stats.n,
+            }
+        }
+
+        /// Writes the sums back (and zeroes the airborne counts it has added).
+        #[target_feature(enable = "avx2,fma")]
+        fn store(&mut self, stats: &mut DriveStatistics) {
+            let w = &mut stats.wheels;
+            w.dyn2 = arr(self.dyn2);
+            w.prev_dyn = arr(self.prev);
+            w.min_load = arr(self.min_load);
+            w.travel2 = arr(self.travel2);
+            w.travel_max = arr(self.travel_max);
+            // SAFETY: an __m256i is four i64 lanes.
+            let air = unsafe { std::mem::transmute::<__m256i, [i64; 4]>(self.airborne) };
+            for (z, a) in w.zero.iter_mut().zip(air) {
+                *z += a.unsigned_abs();
+            }
+            self.airborne = _mm256_setzero_si256();
+            let b = arr(self.body2);
+            (stats.heave2, stats.roll2, stats.pitch2) = (b[0], b[1], b[2]);
+            (stats.wk2, stats.wk4) = (self.wk2, self.wk4);
+            stats.n = self.n;
+        }
+
+        /// One step: its state `q`, accelerations `a`, tire loads, and the load jump and its
+        /// position within the step (zero where no road node was passed).
+        #[inline]
+        #[target_feature(enable = "avx2,fma")]
+        #[allow(clippy::too_many_arguments)]
+        fn take(
+            &mut self,
+            step: u64,
+            q: S,
+            a: S,
+            loads: __m256d,
+            jump: __m256d,
+            jump_at: __m256d,
+            wk: &mut crate::comfort::WkFilter,
+        ) {
+            let zero = _mm256_setzero_pd();
+            let total = if self.unilateral {
                 _mm256_max_pd(loads, zero)
             } else {
                 loads
             };
-            let f1 = _mm256_sub_pd(total, st);
-            let aw = stats.wk.filter(rec.a[0]);
-            if step < stats.settle_steps {
-                prev = f1;
-                continue;
+            let f1 = _mm256_sub_pd(total, self.st);
+            let aw = wk.filter(_mm256_cvtsd_f64(a.b));
+            if step < self.settle_steps {
+                self.prev = f1;
+                return;
             }
-            n += 1;
-            let d = _mm256_add_pd(dyn2, _mm256_mul_pd(f1, f1));
-            let j = vec(rec.jump);
-            let has_jump = _mm256_cmp_pd::<_CMP_NEQ_UQ>(j, zero);
-            dyn2 = if _mm256_movemask_pd(has_jump) != 0 {
+            self.n += 1;
+            let corner = _mm256_sub_pd(
+                _mm256_add_pd(
+                    bc::<0x00>(q.b),
+                    _mm256_mul_pd(self.ys, bc::<0x55>(q.b)),
+                ),
+                _mm256_mul_pd(self.xs, bc::<0xAA>(q.b)),
+            );
+            let d = _mm256_add_pd(self.dyn2, _mm256_mul_pd(f1, f1));
+            let has_jump = _mm256_cmp_pd::<_CMP_NEQ_UQ>(jump, zero);
+            self.dyn2 = if _mm256_movemask_pd(has_jump) != 0 {
                 // load_jump_excess, lane by lane the same operations.
-                let th = vec(rec.jump_at);
+                let (one, half) = (_mm256_set1_pd(1.0), _mm256_set1_pd(0.5));
+                let th = jump_at;
                 let before = _mm256_add_pd(
-                    prev,
-                    _mm256_mul_pd(th, _mm256_sub_pd(_mm256_sub_pd(f1, j), prev)),
+                    self.prev,
+                    _mm256_mul_pd(th, _mm256_sub_pd(_mm256_sub_pd(f1, jump), self.prev)),
                 );
                 let excess = _mm256_mul_pd(
-                    j,
+                    jump,
                     _mm256_add_pd(
                         _mm256_sub_pd(
                             _mm256_mul_pd(_mm256_sub_pd(one, th), before),
                             _mm256_mul_pd(th, f1),
                         ),
-                        _mm256_mul_pd(half, j),
+                        _mm256_mul_pd(half, jump),
                     ),
                 );
                 _mm256_blendv_pd(d, _mm256_add_pd(d, excess), has_jump)
             } else {
                 d
             };
-            prev = f1;
-            min_load = _mm256_min_pd(total, min_load);
-            let lifted = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_NGT_UQ>(loads, zero));
-            for (i, c) in airborne.iter_mut().enumerate() {
-                *c += ((lifted >> i) & 1) as u64;
-            }
-            let t = _mm256_sub_pd(corner, vec([q[4], q[5], q[6], q[7]]));
-            travel2 = _mm256_add_pd(travel2, _mm256_mul_pd(t, t));
-            travel_max = _mm256_max_pd(_mm256_andnot_pd(sign, t), travel_max);
-            let (heave, roll, pitch) = (rec.a[0], rec.a[1], rec.a[2]);
-            heave2 += heave * heave;
-            wk2 += aw * aw;
-            wk4 += aw * aw * aw * aw;
-            roll2 += roll * roll;
-            pitch2 += pitch * pitch;
+            self.prev = f1;
+            self.min_load = _mm256_min_pd(total, self.min_load);
+            let lifted = _mm256_cmp_pd::<_CMP_NGT_UQ>(loads, zero);
+            self.airborne = _mm256_add_epi64(self.airborne, _mm256_castpd_si256(lifted));
+            let t = _mm256_sub_pd(corner, q.w);
+            self.travel2 = _mm256_add_pd(self.travel2, _mm256_mul_pd(t, t));
+            self.travel_max = _mm256_max_pd(
+                _mm256_andnot_pd(_mm256_set1_pd(-0.0), t),
+                self.travel_max,
+            );
+            self.body2 = _mm256_add_pd(self.body2, _mm256_mul_pd(a.b, a.b));
+            self.wk2 += aw * aw;
+            self.wk4 += aw * aw * aw * aw;
         }
-        let w = &mut stats.wheels;
-        w.dyn2 = arr(dyn2);
-        w.prev_dyn = arr(prev);
-        w.min_load = arr(min_load);
-        w.travel2 = arr(travel2);
-        w.travel_max = arr(travel_max);
-        for (z, a) in w.zero.iter_mut().zip(airborne) {
-            *z += a;
-        }
-        (
-            stats.heave2,
-            stats.wk2,
-            stats.wk4,
-            stats.roll2,
-            stats.pitch2,
-        ) = (heave2, wk2, wk4, roll2, pitch2);
-        stats.n = n;
     }
 
     /// The recurrence alone (see `Integrator::recurrence_only`).
@@ -510,14 +508,9 @@ mod avx2 {
         let (a0, l0) = me.acceleration(&q0, &v0, &y.into(), &yd.into());
         let (mut q, mut v, mut a) = (S::from7(&q0), S::from7(&v0), S::from7(&a0));
         let mut loads = vec(l0.into());
-        let mut records = vec![Record::default(); BLOCK];
-        records[0] = Record {
-            q: to_lanes(&q0),
-            a: to_lanes(&a0),
-            loads: l0.into(),
-            ..Default::default()
-        };
-        block_statistics(me, 0, &records[..1], &corner_xy, stats);
+        let zero = _mm256_setzero_pd();
+        let mut acc = Acc::load(me, &corner_xy, stats);
+        acc.take(0, q, a, loads, zero, zero, &mut stats.wk);
         if every != 0
             && me.emit(
                 0,
@@ -531,7 +524,6 @@ mod avx2 {
         {
             return Ok(0);
         }
-        let zero = _mm256_setzero_pd();
         let pattern_of = |l: __m256d| -> usize {
             if unilateral {
                 _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_GT_OQ>(l, zero)) as usize
@@ -560,8 +552,6 @@ mod avx2 {
                 *slot = split(&next);
                 have += 1;
             }
-            let block_first = step + 1;
-            let mut done = 0;
             let mut outcome: Option<SolverResult<u64>> = None;
             for &[y1, yd1] in &block[..have] {
                 step += 1;
@@ -678,32 +668,30 @@ mod avx2 {
                     }));
                     break;
                 }
-                let load_arr = arr(loads);
-                let rec = &mut records[done];
-                *rec = Record {
-                    q: q.lanes(),
-                    a: a.lanes(),
-                    loads: load_arr,
-                    ..Default::default()
-                };
-                if let Some(nd) = &node_info {
-                    for (i, &load) in load_arr.iter().enumerate() {
-                        if nd.nodes & (1 << i) != 0
-                            && (!unilateral || (nd.loads[i] > 0.0 && load > 0.0))
-                        {
-                            rec.jump[i] = nd.jump[i];
-                            rec.jump_at[i] = nd.at[i];
+                let (jump, jump_at) = match &node_info {
+                    None => (zero, zero),
+                    Some(nd) => {
+                        let load_arr = arr(loads);
+                        let (mut j, mut at) = ([0.0; 4], [0.0; 4]);
+                        for (i, &load) in load_arr.iter().enumerate() {
+                            if nd.nodes & (1 << i) != 0
+                                && (!unilateral || (nd.loads[i] > 0.0 && load > 0.0))
+                            {
+                                j[i] = nd.jump[i];
+                                at[i] = nd.at[i];
+                            }
                         }
+                        (vec(j), vec(at))
                     }
-                }
-                done += 1;
+                };
+                acc.take(step, q, a, loads, jump, jump_at, &mut stats.wk);
                 if every != 0 && step.is_multiple_of(every) {
                     match me.emit(
                         step,
                         speed_m_per_s,
                         (&q.to7(), &v.to7(), &a.to7()),
                         (&y.into(), &yd.into()),
-                        &load_arr.into(),
+                        &arr(loads).into(),
                         node_info.as_ref(),
                         observer,
                     ) {
@@ -719,7 +707,7 @@ mod avx2 {
                     }
                 }
             }
-            block_statistics(me, block_first, &records[..done], &corner_xy, stats);
+            acc.store(stats);
             if let Some(o) = outcome {
                 return o;
             }
