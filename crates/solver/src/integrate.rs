@@ -326,6 +326,9 @@ pub struct Integrator<'m> {
     iterations: IterationStats,
     /// Whether [`Integrator::run_with_statistics`] may take its fast path.
     fast_path: bool,
+    /// Whether the fast path uses its AVX-512 build (default: where the CPU has AVX-512F and
+    /// AVX-512VL).
+    avx512: bool,
 }
 
 const ALL_IN_CONTACT: usize = 0b1111;
@@ -428,6 +431,7 @@ impl<'m> Integrator<'m> {
                 ..Default::default()
             },
             fast_path: true,
+            avx512: fast::has_avx512(),
         };
         match options.scheme {
             Scheme::Newmark { gamma, beta } => {

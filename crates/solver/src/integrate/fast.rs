@@ -28,6 +28,19 @@ use ridesim_model::{Corners, Dof, Vec7, Wheel, WheelInput};
 /// Steps whose inputs are pulled from the stream at a time.
 const BLOCK: usize = 256;
 
+/// Whether the CPU has what the fast path's AVX-512 build needs (AVX2, FMA, AVX-512F, VL).
+pub(super) fn has_avx512() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2")
+            && std::arch::is_x86_feature_detected!("fma")
+            && std::arch::is_x86_feature_detected!("avx512f")
+            && std::arch::is_x86_feature_detected!("avx512vl")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    false
+}
+
 impl Integrator<'_> {
     /// Runs a drive like [`Integrator::run`] with `stats` and `observer` as the observers
     /// (statistics first), on the fast path where it applies (Newmark, no nonlinear
@@ -68,7 +81,12 @@ impl Integrator<'_> {
             // requires.
             #[allow(unsafe_code)]
             return unsafe {
-                avx2::run(self, inputs, steps, initial, speed_m_per_s, stats, observer)
+                if self.avx512 {
+                    // SAFETY: and AVX-512F and VL (`self.avx512` only where detected).
+                    avx2::run_avx512(self, inputs, steps, initial, speed_m_per_s, stats, observer)
+                } else {
+                    avx2::run(self, inputs, steps, initial, speed_m_per_s, stats, observer)
+                }
             };
         }
         self.run(
@@ -105,6 +123,13 @@ impl Integrator<'_> {
     /// `false` makes it the general path, for comparisons).
     pub fn with_fast_path(mut self, on: bool) -> Self {
         self.fast_path = on;
+        self
+    }
+
+    /// Whether the fast path may use its AVX-512 build where the CPU has it (default `true`;
+    /// `false` keeps the AVX2 build, for comparisons). Both give the same bits.
+    pub fn with_avx512(mut self, on: bool) -> Self {
+        self.avx512 = on && has_avx512();
         self
     }
 }
@@ -440,9 +465,14 @@ mod avx2 {
         arr(q.b)[0]
     }
 
+    /// Defines the integration loop `$name` compiled for `$features` (the same source for
+    /// each instruction set; with AVX-512VL the loop has 32 vector registers instead of 16
+    /// and spills less).
+    macro_rules! define_run {
+        ($name:ident, $features:tt) => {
     #[allow(clippy::too_many_arguments)]
-    #[target_feature(enable = "avx2,fma")]
-    pub(super) fn run(
+    #[target_feature(enable = $features)]
+    pub(super) fn $name(
         me: &mut Integrator<'_>,
         inputs: &mut dyn Iterator<Item = Corners<WheelInput>>,
         steps: u64,
@@ -720,4 +750,9 @@ mod avx2 {
         }
         Ok(steps)
     }
+        };
+    }
+
+    define_run!(run, "avx2,fma");
+    define_run!(run_avx512, "avx2,fma,avx512f,avx512vl");
 }
