@@ -174,6 +174,9 @@ pub struct FootprintInputs<'a> {
     integral: &'a ProfileIntegral,
     /// Half contact length per wheel, grid units.
     half: Corners<f64>,
+    /// Per wheel, 1 / contact length (1/m) and v / contact length (1/s): the averages
+    /// multiply by them instead of dividing at every step (0 for a point contact).
+    inv_length: Corners<(f64, f64)>,
 }
 
 impl<'a> WheelInputs<'a> {
@@ -217,10 +220,19 @@ impl<'a> WheelInputs<'a> {
                 available_m: self.profile.length_m(),
             });
         }
+        let v_m_per_s = self.v_over_dx * dx;
+        let inv_length = length_m.map(|_, &l| {
+            if l > 0.0 {
+                (1.0 / l, v_m_per_s / l)
+            } else {
+                (0.0, 0.0)
+            }
+        });
         Ok(FootprintInputs {
             base: self,
             integral,
             half,
+            inv_length,
         })
     }
 }
@@ -228,7 +240,7 @@ impl<'a> WheelInputs<'a> {
 impl FootprintInputs<'_> {
     /// The averaged input on one track at grid position u with half-length h (grid units).
     #[inline]
-    fn averaged(&self, track: &[f64], cum: &[f64], u: f64, h: f64) -> WheelInput {
+    fn averaged(&self, track: &[f64], cum: &[f64], u: f64, h: f64, inv: (f64, f64)) -> WheelInput {
         if h <= 0.0 {
             return self.base.at(track, u);
         }
@@ -244,10 +256,9 @@ impl FootprintInputs<'_> {
         };
         let (c0, z0) = at(u - h);
         let (c1, z1) = at(u + h);
-        let length = 2.0 * h * dx;
         WheelInput {
-            z_m: (c1 - c0) / length,
-            zdot_m_per_s: self.base.v_over_dx * dx * (z1 - z0) / length,
+            z_m: (c1 - c0) * inv.0,
+            zdot_m_per_s: (z1 - z0) * inv.1,
         }
     }
 
@@ -258,10 +269,10 @@ impl FootprintInputs<'_> {
         let uf = ur + b.ul;
         let (p, c) = (b.profile, self.integral);
         Corners::from_fn(|w| match w {
-            Wheel::FL => self.averaged(&p.left_m, &c.left, uf, self.half[w]),
-            Wheel::FR => self.averaged(&p.right_m, &c.right, uf, self.half[w]),
-            Wheel::RL => self.averaged(&p.left_m, &c.left, ur, self.half[w]),
-            Wheel::RR => self.averaged(&p.right_m, &c.right, ur, self.half[w]),
+            Wheel::FL => self.averaged(&p.left_m, &c.left, uf, self.half[w], self.inv_length[w]),
+            Wheel::FR => self.averaged(&p.right_m, &c.right, uf, self.half[w], self.inv_length[w]),
+            Wheel::RL => self.averaged(&p.left_m, &c.left, ur, self.half[w], self.inv_length[w]),
+            Wheel::RR => self.averaged(&p.right_m, &c.right, ur, self.half[w], self.inv_length[w]),
         })
     }
 }

@@ -376,10 +376,7 @@ mod avx2 {
             }
             self.n += 1;
             let corner = _mm256_sub_pd(
-                _mm256_add_pd(
-                    bc::<0x00>(q.b),
-                    _mm256_mul_pd(self.ys, bc::<0x55>(q.b)),
-                ),
+                _mm256_add_pd(bc::<0x00>(q.b), _mm256_mul_pd(self.ys, bc::<0x55>(q.b))),
                 _mm256_mul_pd(self.xs, bc::<0xAA>(q.b)),
             );
             let d = _mm256_add_pd(self.dyn2, _mm256_mul_pd(f1, f1));
@@ -412,10 +409,8 @@ mod avx2 {
             self.airborne = _mm256_add_epi64(self.airborne, _mm256_castpd_si256(lifted));
             let t = _mm256_sub_pd(corner, q.w);
             self.travel2 = _mm256_add_pd(self.travel2, _mm256_mul_pd(t, t));
-            self.travel_max = _mm256_max_pd(
-                _mm256_andnot_pd(_mm256_set1_pd(-0.0), t),
-                self.travel_max,
-            );
+            self.travel_max =
+                _mm256_max_pd(_mm256_andnot_pd(_mm256_set1_pd(-0.0), t), self.travel_max);
             self.body2 = _mm256_add_pd(self.body2, _mm256_mul_pd(a.b, a.b));
             self.wk2 += aw * aw;
             self.wk4 += aw * aw * aw * aw;
@@ -470,286 +465,295 @@ mod avx2 {
     /// and spills less).
     macro_rules! define_run {
         ($name:ident, $features:tt) => {
-    #[allow(clippy::too_many_arguments)]
-    #[target_feature(enable = $features)]
-    pub(super) fn $name(
-        me: &mut Integrator<'_>,
-        inputs: &mut dyn Iterator<Item = Corners<WheelInput>>,
-        steps: u64,
-        initial: InitialState,
-        speed_m_per_s: f64,
-        stats: &mut DriveStatistics,
-        observer: &mut dyn Observer,
-    ) -> SolverResult<u64> {
-        let Scheme::Newmark { gamma, beta } = me.options.scheme else {
-            unreachable!("the fast path is Newmark's");
-        };
-        let dt = me.options.dt_s;
-        let every = observer.sample_every();
-        let corner_xy = Wheel::ALL.map(|w| {
-            let c = &me.model.corners[w];
-            (c.x_m, c.y_m)
-        });
-        let kt_a: [f64; 4] = me.kt.into();
-        let ct_a: [f64; 4] = me.ct.into();
-        let st_a: [f64; 4] = me.static_load.into();
-        let (kt, ct, st) = (vec(kt_a), vec(ct_a), vec(st_a));
-        let neg_st = _mm256_sub_pd(_mm256_setzero_pd(), st);
-        let minv_w = vec([me.minv[3], me.minv[4], me.minv[5], me.minv[6]]);
-        let unilateral = me.options.contact == Contact::Unilateral;
-        let masks: [__m256d; 16] = std::array::from_fn(|p| {
-            vec(std::array::from_fn(|i| {
-                if p & (1 << i) != 0 {
-                    f64::from_bits(u64::MAX)
-                } else {
-                    0.0
-                }
-            }))
-        });
-        let fast: Vec<Cols> = (0..16)
-            .map(|p| {
-                if unilateral || p == ALL_IN_CONTACT {
-                    let pat = *me.pattern(p);
-                    cols(&pat)
-                } else {
-                    Cols([[_mm256_setzero_pd(); 2]; 25])
-                }
-            })
-            .collect();
+            #[allow(clippy::too_many_arguments)]
+            #[target_feature(enable = $features)]
+            pub(super) fn $name(
+                me: &mut Integrator<'_>,
+                inputs: &mut dyn Iterator<Item = Corners<WheelInput>>,
+                steps: u64,
+                initial: InitialState,
+                speed_m_per_s: f64,
+                stats: &mut DriveStatistics,
+                observer: &mut dyn Observer,
+            ) -> SolverResult<u64> {
+                let Scheme::Newmark { gamma, beta } = me.options.scheme else {
+                    unreachable!("the fast path is Newmark's");
+                };
+                let dt = me.options.dt_s;
+                let every = observer.sample_every();
+                let corner_xy = Wheel::ALL.map(|w| {
+                    let c = &me.model.corners[w];
+                    (c.x_m, c.y_m)
+                });
+                let kt_a: [f64; 4] = me.kt.into();
+                let ct_a: [f64; 4] = me.ct.into();
+                let st_a: [f64; 4] = me.static_load.into();
+                let (kt, ct, st) = (vec(kt_a), vec(ct_a), vec(st_a));
+                let neg_st = _mm256_sub_pd(_mm256_setzero_pd(), st);
+                let minv_w = vec([me.minv[3], me.minv[4], me.minv[5], me.minv[6]]);
+                let unilateral = me.options.contact == Contact::Unilateral;
+                let masks: [__m256d; 16] = std::array::from_fn(|p| {
+                    vec(std::array::from_fn(|i| {
+                        if p & (1 << i) != 0 {
+                            f64::from_bits(u64::MAX)
+                        } else {
+                            0.0
+                        }
+                    }))
+                });
+                let fast: Vec<Cols> = (0..16)
+                    .map(|p| {
+                        if unilateral || p == ALL_IN_CONTACT {
+                            let pat = *me.pattern(p);
+                            cols(&pat)
+                        } else {
+                            Cols([[_mm256_setzero_pd(); 2]; 25])
+                        }
+                    })
+                    .collect();
 
-        let first = inputs
-            .next()
-            .ok_or(SolverError::InputExhausted { step: 0, steps })?;
-        let mut y = first.0.map(|w| w.z_m);
-        let mut yd = first.0.map(|w| w.zdot_m_per_s);
-        let (q0, v0) = match initial {
-            InitialState::StaticOnRoad => {
-                let rhs = me.model.road_stiffness * super::super::Vec4::from(y);
-                let q = me
-                    .model
-                    .stiffness
-                    .cholesky()
-                    .map(|ch| ch.solve(&rhs))
-                    .ok_or_else(|| SolverError::Numerical("K not positive definite".into()))?;
-                (q, Vec7::zeros())
-            }
-            InitialState::Given { q, v } => (q, v),
-        };
-        let (a0, l0) = me.acceleration(&q0, &v0, &y.into(), &yd.into());
-        let (mut q, mut v, mut a) = (S::from7(&q0), S::from7(&v0), S::from7(&a0));
-        let mut loads = vec(l0.into());
-        let zero = _mm256_setzero_pd();
-        let mut acc = Acc::load(me, &corner_xy, stats);
-        acc.take(0, q, a, loads, zero, zero, &mut stats.wk);
-        if every != 0
-            && me.emit(
-                0,
-                speed_m_per_s,
-                (&q0, &v0, &a0),
-                (&y.into(), &yd.into()),
-                &l0,
-                None,
-                observer,
-            )? == Flow::Stop
-        {
-            return Ok(0);
-        }
-        let pattern_of = |l: __m256d| -> usize {
-            if unilateral {
-                _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_GT_OQ>(l, zero)) as usize
-            } else {
-                ALL_IN_CONTACT
-            }
-        };
-        let set1 = |x: f64| _mm256_set1_pd(x);
-        // Newmark: a₁ = c_u (u₁ − u) − (c_v v + c_a a), v₁ = k_u (u₁ − u) + (k_v v + k_a a).
-        let c_u = set1(1.0 / (beta * dt * dt));
-        let c_v = set1(1.0 / (beta * dt));
-        let c_a = set1(1.0 / (2.0 * beta) - 1.0);
-        let k_u = set1(gamma / (beta * dt));
-        let k_v = set1(1.0 - gamma / beta);
-        let k_a = set1(dt * (1.0 - gamma / (2.0 * beta)));
-        let mut pattern = pattern_of(loads);
-        let mut block = [[[0.0; 4]; 2]; BLOCK];
-        let mut step = 0u64;
-        while step < steps {
-            let n = (steps - step).min(BLOCK as u64) as usize;
-            // Pull the block's inputs (a shortage is reported at its step, after the steps
-            // before it are done).
-            let mut have = 0;
-            for slot in block.iter_mut().take(n) {
-                let Some(next) = inputs.next() else { break };
-                *slot = split(&next);
-                have += 1;
-            }
-            let mut outcome: Option<SolverResult<u64>> = None;
-            for &[y1, yd1] in &block[..have] {
-                step += 1;
-                let (y1v, yd1v) = (vec(y1), vec(yd1));
-                if !all_finite(finite_sum([y1v, yd1v, zero]))
-                    && let Some(w) = Wheel::ALL
-                        .iter()
-                        .find(|w| !(y1[w.index()].is_finite() && yd1[w.index()].is_finite()))
-                {
-                    outcome = Some(Err(SolverError::NonFiniteInput {
-                        step,
-                        t_s: step as f64 * dt,
-                        wheel: w.key(),
-                    }));
-                    break;
-                }
-                let road_force = _mm256_add_pd(_mm256_mul_pd(kt, y1v), _mm256_mul_pd(ct, yd1v));
-                let changed =
-                    _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_NEQ_UQ>(yd1v, vec(yd))) as usize;
-                let nodes = changed & me.node_wheels;
-                let node_info = (nodes != 0).then(|| {
-                    me.step_nodes(
-                        nodes,
+                let first = inputs
+                    .next()
+                    .ok_or(SolverError::InputExhausted { step: 0, steps })?;
+                let mut y = first.0.map(|w| w.z_m);
+                let mut yd = first.0.map(|w| w.zdot_m_per_s);
+                let (q0, v0) = match initial {
+                    InitialState::StaticOnRoad => {
+                        let rhs = me.model.road_stiffness * super::super::Vec4::from(y);
+                        let q = me
+                            .model
+                            .stiffness
+                            .cholesky()
+                            .map(|ch| ch.solve(&rhs))
+                            .ok_or_else(|| {
+                                SolverError::Numerical("K not positive definite".into())
+                            })?;
+                        (q, Vec7::zeros())
+                    }
+                    InitialState::Given { q, v } => (q, v),
+                };
+                let (a0, l0) = me.acceleration(&q0, &v0, &y.into(), &yd.into());
+                let (mut q, mut v, mut a) = (S::from7(&q0), S::from7(&v0), S::from7(&a0));
+                let mut loads = vec(l0.into());
+                let zero = _mm256_setzero_pd();
+                let mut acc = Acc::load(me, &corner_xy, stats);
+                acc.take(0, q, a, loads, zero, zero, &mut stats.wk);
+                if every != 0
+                    && me.emit(
+                        0,
+                        speed_m_per_s,
+                        (&q0, &v0, &a0),
                         (&y.into(), &yd.into()),
-                        (&y1.into(), &yd1.into()),
-                        &arr(loads).into(),
-                    )
-                });
-                let rate_excess = node_info.as_ref().map(|n| {
-                    let (yv, ydv, y1n, yd1n) = (
-                        super::super::Vec4::from(y),
-                        super::super::Vec4::from(yd),
-                        super::super::Vec4::from(y1),
-                        super::super::Vec4::from(yd1),
-                    );
-                    let e: [f64; 4] = ((y1n - yv) / dt - ydv * (1.0 - gamma) - yd1n * gamma)
-                        .component_mul(&me.ct)
-                        .component_mul(&super::super::lanes(n.nodes))
-                        .map(|x| x / gamma)
-                        .into();
-                    vec(e)
-                });
-                // Off the step-to-step chain: the parts of a₁ and v₁ from the step start.
-                let a_part = S {
-                    b: _mm256_fmadd_pd(c_a, a.b, _mm256_mul_pd(c_v, v.b)),
-                    w: _mm256_fmadd_pd(c_a, a.w, _mm256_mul_pd(c_v, v.w)),
-                };
-                let v_part = S {
-                    b: _mm256_fmadd_pd(k_a, a.b, _mm256_mul_pd(k_v, v.b)),
-                    w: _mm256_fmadd_pd(k_a, a.w, _mm256_mul_pd(k_v, v.w)),
-                };
-                let contact_force = match rate_excess {
-                    Some(e) => _mm256_add_pd(road_force, e),
-                    None => road_force,
-                };
-                let mut p = pattern;
-                let mut consistent = false;
-                let mut pass = 0;
-                let (u1, v1, a1, l1) = loop {
-                    let f = _mm256_blendv_pd(neg_st, contact_force, masks[p]);
-                    let u1 = product(&fast[p], f, q, v, a);
-                    let db = _mm256_sub_pd(u1.b, q.b);
-                    let dw = _mm256_sub_pd(u1.w, q.w);
-                    let a1 = S {
-                        b: _mm256_fmsub_pd(c_u, db, a_part.b),
-                        w: _mm256_fmsub_pd(c_u, dw, a_part.w),
-                    };
-                    let v1 = S {
-                        b: _mm256_fmadd_pd(k_u, db, v_part.b),
-                        w: _mm256_fmadd_pd(k_u, dw, v_part.w),
-                    };
-                    let l1 = _mm256_add_pd(
-                        _mm256_add_pd(st, _mm256_mul_pd(kt, _mm256_sub_pd(y1v, u1.w))),
-                        _mm256_mul_pd(ct, _mm256_sub_pd(yd1v, v1.w)),
-                    );
-                    let p_new = pattern_of(l1);
-                    pass += 1;
-                    if p_new == p {
-                        consistent = true;
-                        break (u1, v1, a1, l1);
-                    }
-                    if pass == 6 {
-                        break (u1, v1, a1, l1);
-                    }
-                    p = p_new;
-                };
-                q = u1;
-                v = v1;
-                if consistent {
-                    a = a1;
-                    if let Some(e) = rate_excess {
-                        let e = _mm256_and_pd(e, masks[p]);
-                        a.w = _mm256_sub_pd(a.w, _mm256_mul_pd(minv_w, e));
-                    }
-                    loads = l1;
-                } else {
-                    let (acc, l) = me.acceleration(&q.to7(), &v.to7(), &y1.into(), &yd1.into());
-                    a = S::from7(&acc);
-                    loads = vec(l.into());
+                        &l0,
+                        None,
+                        observer,
+                    )? == Flow::Stop
+                {
+                    return Ok(0);
                 }
-                pattern = pattern_of(loads);
-                y = y1;
-                yd = yd1;
-                let fin = _mm256_add_pd(finite_sum([q.b, v.b, a.b]), finite_sum([q.w, v.w, a.w]));
-                if !all_finite(fin) {
-                    let (q7, v7, a7) = (q.to7(), v.to7(), a.to7());
-                    let r = (0..7)
-                        .find(|&r| !(q7[r].is_finite() && v7[r].is_finite() && a7[r].is_finite()))
-                        .unwrap_or(0);
-                    outcome = Some(Err(SolverError::Diverged {
-                        step,
-                        t_s: step as f64 * dt,
-                        dof: Dof::ALL[r].key(),
-                    }));
-                    break;
-                }
-                let (jump, jump_at) = match &node_info {
-                    None => (zero, zero),
-                    Some(nd) => {
-                        let load_arr = arr(loads);
-                        let (mut j, mut at) = ([0.0; 4], [0.0; 4]);
-                        for (i, &load) in load_arr.iter().enumerate() {
-                            if nd.nodes & (1 << i) != 0
-                                && (!unilateral || (nd.loads[i] > 0.0 && load > 0.0))
-                            {
-                                j[i] = nd.jump[i];
-                                at[i] = nd.at[i];
+                let pattern_of = |l: __m256d| -> usize {
+                    if unilateral {
+                        _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_GT_OQ>(l, zero)) as usize
+                    } else {
+                        ALL_IN_CONTACT
+                    }
+                };
+                let set1 = |x: f64| _mm256_set1_pd(x);
+                // Newmark: a₁ = c_u (u₁ − u) − (c_v v + c_a a), v₁ = k_u (u₁ − u) + (k_v v + k_a a).
+                let c_u = set1(1.0 / (beta * dt * dt));
+                let c_v = set1(1.0 / (beta * dt));
+                let c_a = set1(1.0 / (2.0 * beta) - 1.0);
+                let k_u = set1(gamma / (beta * dt));
+                let k_v = set1(1.0 - gamma / beta);
+                let k_a = set1(dt * (1.0 - gamma / (2.0 * beta)));
+                let mut pattern = pattern_of(loads);
+                let mut block = [[[0.0; 4]; 2]; BLOCK];
+                let mut step = 0u64;
+                while step < steps {
+                    let n = (steps - step).min(BLOCK as u64) as usize;
+                    // Pull the block's inputs (a shortage is reported at its step, after the steps
+                    // before it are done).
+                    let mut have = 0;
+                    for slot in block.iter_mut().take(n) {
+                        let Some(next) = inputs.next() else { break };
+                        *slot = split(&next);
+                        have += 1;
+                    }
+                    let mut outcome: Option<SolverResult<u64>> = None;
+                    for &[y1, yd1] in &block[..have] {
+                        step += 1;
+                        let (y1v, yd1v) = (vec(y1), vec(yd1));
+                        if !all_finite(finite_sum([y1v, yd1v, zero]))
+                            && let Some(w) = Wheel::ALL.iter().find(|w| {
+                                !(y1[w.index()].is_finite() && yd1[w.index()].is_finite())
+                            })
+                        {
+                            outcome = Some(Err(SolverError::NonFiniteInput {
+                                step,
+                                t_s: step as f64 * dt,
+                                wheel: w.key(),
+                            }));
+                            break;
+                        }
+                        let road_force =
+                            _mm256_add_pd(_mm256_mul_pd(kt, y1v), _mm256_mul_pd(ct, yd1v));
+                        let changed =
+                            _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_NEQ_UQ>(yd1v, vec(yd)))
+                                as usize;
+                        let nodes = changed & me.node_wheels;
+                        let node_info = (nodes != 0).then(|| {
+                            me.step_nodes(
+                                nodes,
+                                (&y.into(), &yd.into()),
+                                (&y1.into(), &yd1.into()),
+                                &arr(loads).into(),
+                            )
+                        });
+                        let rate_excess = node_info.as_ref().map(|n| {
+                            let (yv, ydv, y1n, yd1n) = (
+                                super::super::Vec4::from(y),
+                                super::super::Vec4::from(yd),
+                                super::super::Vec4::from(y1),
+                                super::super::Vec4::from(yd1),
+                            );
+                            let e: [f64; 4] =
+                                ((y1n - yv) / dt - ydv * (1.0 - gamma) - yd1n * gamma)
+                                    .component_mul(&me.ct)
+                                    .component_mul(&super::super::lanes(n.nodes))
+                                    .map(|x| x / gamma)
+                                    .into();
+                            vec(e)
+                        });
+                        // Off the step-to-step chain: the parts of a₁ and v₁ from the step start.
+                        let a_part = S {
+                            b: _mm256_fmadd_pd(c_a, a.b, _mm256_mul_pd(c_v, v.b)),
+                            w: _mm256_fmadd_pd(c_a, a.w, _mm256_mul_pd(c_v, v.w)),
+                        };
+                        let v_part = S {
+                            b: _mm256_fmadd_pd(k_a, a.b, _mm256_mul_pd(k_v, v.b)),
+                            w: _mm256_fmadd_pd(k_a, a.w, _mm256_mul_pd(k_v, v.w)),
+                        };
+                        let contact_force = match rate_excess {
+                            Some(e) => _mm256_add_pd(road_force, e),
+                            None => road_force,
+                        };
+                        let mut p = pattern;
+                        let mut consistent = false;
+                        let mut pass = 0;
+                        let (u1, v1, a1, l1) = loop {
+                            let f = _mm256_blendv_pd(neg_st, contact_force, masks[p]);
+                            let u1 = product(&fast[p], f, q, v, a);
+                            let db = _mm256_sub_pd(u1.b, q.b);
+                            let dw = _mm256_sub_pd(u1.w, q.w);
+                            let a1 = S {
+                                b: _mm256_fmsub_pd(c_u, db, a_part.b),
+                                w: _mm256_fmsub_pd(c_u, dw, a_part.w),
+                            };
+                            let v1 = S {
+                                b: _mm256_fmadd_pd(k_u, db, v_part.b),
+                                w: _mm256_fmadd_pd(k_u, dw, v_part.w),
+                            };
+                            let l1 = _mm256_add_pd(
+                                _mm256_add_pd(st, _mm256_mul_pd(kt, _mm256_sub_pd(y1v, u1.w))),
+                                _mm256_mul_pd(ct, _mm256_sub_pd(yd1v, v1.w)),
+                            );
+                            let p_new = pattern_of(l1);
+                            pass += 1;
+                            if p_new == p {
+                                consistent = true;
+                                break (u1, v1, a1, l1);
+                            }
+                            if pass == 6 {
+                                break (u1, v1, a1, l1);
+                            }
+                            p = p_new;
+                        };
+                        q = u1;
+                        v = v1;
+                        if consistent {
+                            a = a1;
+                            if let Some(e) = rate_excess {
+                                let e = _mm256_and_pd(e, masks[p]);
+                                a.w = _mm256_sub_pd(a.w, _mm256_mul_pd(minv_w, e));
+                            }
+                            loads = l1;
+                        } else {
+                            let (acc, l) =
+                                me.acceleration(&q.to7(), &v.to7(), &y1.into(), &yd1.into());
+                            a = S::from7(&acc);
+                            loads = vec(l.into());
+                        }
+                        pattern = pattern_of(loads);
+                        y = y1;
+                        yd = yd1;
+                        let fin =
+                            _mm256_add_pd(finite_sum([q.b, v.b, a.b]), finite_sum([q.w, v.w, a.w]));
+                        if !all_finite(fin) {
+                            let (q7, v7, a7) = (q.to7(), v.to7(), a.to7());
+                            let r = (0..7)
+                                .find(|&r| {
+                                    !(q7[r].is_finite() && v7[r].is_finite() && a7[r].is_finite())
+                                })
+                                .unwrap_or(0);
+                            outcome = Some(Err(SolverError::Diverged {
+                                step,
+                                t_s: step as f64 * dt,
+                                dof: Dof::ALL[r].key(),
+                            }));
+                            break;
+                        }
+                        let (jump, jump_at) = match &node_info {
+                            None => (zero, zero),
+                            Some(nd) => {
+                                let load_arr = arr(loads);
+                                let (mut j, mut at) = ([0.0; 4], [0.0; 4]);
+                                for (i, &load) in load_arr.iter().enumerate() {
+                                    if nd.nodes & (1 << i) != 0
+                                        && (!unilateral || (nd.loads[i] > 0.0 && load > 0.0))
+                                    {
+                                        j[i] = nd.jump[i];
+                                        at[i] = nd.at[i];
+                                    }
+                                }
+                                (vec(j), vec(at))
+                            }
+                        };
+                        acc.take(step, q, a, loads, jump, jump_at, &mut stats.wk);
+                        if every != 0 && step.is_multiple_of(every) {
+                            match me.emit(
+                                step,
+                                speed_m_per_s,
+                                (&q.to7(), &v.to7(), &a.to7()),
+                                (&y.into(), &yd.into()),
+                                &arr(loads).into(),
+                                node_info.as_ref(),
+                                observer,
+                            ) {
+                                Ok(Flow::Continue) => {}
+                                Ok(Flow::Stop) => {
+                                    outcome = Some(Ok(step));
+                                    break;
+                                }
+                                Err(e) => {
+                                    outcome = Some(Err(e));
+                                    break;
+                                }
                             }
                         }
-                        (vec(j), vec(at))
                     }
-                };
-                acc.take(step, q, a, loads, jump, jump_at, &mut stats.wk);
-                if every != 0 && step.is_multiple_of(every) {
-                    match me.emit(
-                        step,
-                        speed_m_per_s,
-                        (&q.to7(), &v.to7(), &a.to7()),
-                        (&y.into(), &yd.into()),
-                        &arr(loads).into(),
-                        node_info.as_ref(),
-                        observer,
-                    ) {
-                        Ok(Flow::Continue) => {}
-                        Ok(Flow::Stop) => {
-                            outcome = Some(Ok(step));
-                            break;
-                        }
-                        Err(e) => {
-                            outcome = Some(Err(e));
-                            break;
-                        }
+                    acc.store(stats);
+                    if let Some(o) = outcome {
+                        return o;
+                    }
+                    if have < n {
+                        return Err(SolverError::InputExhausted {
+                            step: step + 1,
+                            steps,
+                        });
                     }
                 }
+                Ok(steps)
             }
-            acc.store(stats);
-            if let Some(o) = outcome {
-                return o;
-            }
-            if have < n {
-                return Err(SolverError::InputExhausted {
-                    step: step + 1,
-                    steps,
-                });
-            }
-        }
-        Ok(steps)
-    }
         };
     }
 
