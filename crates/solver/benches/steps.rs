@@ -11,7 +11,9 @@
 //! `newmark_*` and `rk4_*` run [`Integrator::run_with_statistics`] (Newmark's fast path; RK4
 //! has none and runs the general loop); `newmark_general_*` the general path of the same
 //! drive (`with_fast_path(false)`: [`Integrator::run`] with the statistics observer), the
-//! figure before issue 13.
+//! figure before issue 13; `newmark_avx2_*` the fast path's AVX2 build where the CPU also has
+//! AVX-512 (`with_avx512(false)`); `newmark_recurrence_only` the fast path's step recurrence
+//! alone (no inputs, loads, checks or statistics): the arithmetic floor of one step.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use ridesim_model::{Corners, Model, ModelOptions, WheelInput, paper_vehicle};
@@ -58,14 +60,26 @@ fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("integrator");
     g.throughput(Throughput::Elements(STEPS));
     for (suffix, road, road_nodes) in [("", &sines, false), ("_profile", &profile, true)] {
-        for (name, scheme, fast) in [
-            ("newmark", Scheme::newmark_average_acceleration(), true),
+        for (name, scheme, fast, avx512) in [
+            (
+                "newmark",
+                Scheme::newmark_average_acceleration(),
+                true,
+                true,
+            ),
+            (
+                "newmark_avx2",
+                Scheme::newmark_average_acceleration(),
+                true,
+                false,
+            ),
             (
                 "newmark_general",
                 Scheme::newmark_average_acceleration(),
                 false,
+                false,
             ),
-            ("rk4", Scheme::Rk4, true),
+            ("rk4", Scheme::Rk4, true, false),
         ] {
             for contact in [Contact::Linear, Contact::Unilateral] {
                 let opts = SolverOptions {
@@ -78,7 +92,8 @@ fn bench(c: &mut Criterion) {
                         let mut integ = Integrator::new(&model, opts)
                             .unwrap()
                             .with_road_nodes(road_nodes)
-                            .with_fast_path(fast);
+                            .with_fast_path(fast)
+                            .with_avx512(avx512);
                         let mut stats = DriveStatistics::new(1e-3, 0.0, model.static_tire_load_n);
                         let mut inputs = road.iter().copied();
                         integ

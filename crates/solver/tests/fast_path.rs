@@ -54,13 +54,17 @@ fn drive(
     speed: f64,
     fast: bool,
     keep: bool,
+    avx512: bool,
 ) -> (DriveSummary, Vec<StepSample>) {
     let opts = SolverOptions {
         contact,
         dt_s: DT,
         ..Default::default()
     };
-    let mut integ = Integrator::new(model, opts).unwrap().with_fast_path(fast);
+    let mut integ = Integrator::new(model, opts)
+        .unwrap()
+        .with_fast_path(fast)
+        .with_avx512(avx512);
     let mut stats = DriveStatistics::new(DT, 2.0, model.static_tire_load_n);
     let steps = inputs.len() as u64 - 1;
     let mut it = inputs.iter().copied();
@@ -202,14 +206,19 @@ fn compare_samples(fast: &[StepSample], general: &[StepSample]) {
 fn check(class: Iso8608Class, speed: f64, contact: Contact, steps: u64) -> DriveSummary {
     let model = Model::new(&paper_vehicle(), ModelOptions::default()).unwrap();
     let inputs = road(&model, class, speed, steps);
-    let (fast, fast_samples) = drive(&model, &inputs, contact, speed, true, true);
-    let (general, general_samples) = drive(&model, &inputs, contact, speed, false, true);
+    let (fast, fast_samples) = drive(&model, &inputs, contact, speed, true, true, true);
+    let (general, general_samples) = drive(&model, &inputs, contact, speed, false, true, false);
     compare_samples(&fast_samples, &general_samples);
     compare_summaries(&fast, &general);
     // Without samples for the observer the statistics are the same.
-    let (fast_alone, none) = drive(&model, &inputs, contact, speed, true, false);
+    let (fast_alone, none) = drive(&model, &inputs, contact, speed, true, false, true);
     assert!(none.is_empty());
     assert_eq!(fast_alone, fast);
+    // The AVX2 build (where the CPU has AVX-512, the default is the AVX-512 one) gives the
+    // same bits: the same source compiled for another instruction set, no reassociation.
+    let (avx2, avx2_samples) = drive(&model, &inputs, contact, speed, true, true, false);
+    assert_eq!(avx2, fast);
+    assert_eq!(avx2_samples.len(), fast_samples.len());
     fast
 }
 
