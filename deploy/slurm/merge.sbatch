@@ -6,10 +6,11 @@
 #
 # Usage (what submit.sh runs):
 #   sbatch --dependency=afterok:JOB --kill-on-invalid-dep=yes merge.sbatch WORK_DIR
-# The merge runs no simulation: one core and little memory, for a few seconds per 10^4 runs.
+# The merge runs no simulation: one core for a few seconds per 10^4 runs, and memory for every
+# run (about 11 kB each: 4 GB holds about 350 000 runs; raise --mem for larger sweeps).
 #SBATCH --job-name=ridesim-merge
 #SBATCH --cpus-per-task=1
-#SBATCH --mem=2G
+#SBATCH --mem=4G
 #SBATCH --time=00:30:00
 #SBATCH --output=%x-%j.out
 set -euo pipefail
