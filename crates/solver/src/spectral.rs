@@ -46,8 +46,14 @@ pub struct RoadSpectrum<'a> {
 }
 
 /// Number of frequency points of the integration grid per band spanning more than a decade
-/// (log-spaced); narrower bands (interpolation images) get a quarter of it, linearly spaced.
-pub const GRID_POINTS: usize = 4000;
+/// (log-spaced; odd, for Simpson's rule in ln f). With the band ends inside the band, 1001
+/// points agree with a 16 000-point trapezoid within 1.2e-8 of the DLC over the whole default
+/// sweep, and with a 200 001-point brute force within 1e-10 (`tests/spectral_quadrature.rs`).
+pub const GRID_POINTS: usize = 1001;
+
+/// Number of frequency points of a band spanning at most a decade (the interpolation images:
+/// linearly spaced; odd, for Simpson's rule).
+pub const NARROW_GRID_POINTS: usize = 251;
 
 /// The expected vibration dose value factor for a Gaussian signal: `E[a⁴] = 3σ⁴`, so
 /// VDV = (3 σ⁴ T)^¼ = 3^¼ σ T^¼ ≈ 1.316 σ T^¼ (ISO 2631-1's "estimated VDV" uses 1.4).
@@ -147,18 +153,31 @@ fn grid(road: &RoadSpectrum, speed_m_per_s: f64) -> Vec<Vec<f64>> {
         .iter()
         .filter(|(a, b)| b > a && *a > 0.0)
         .map(|&(a, b)| {
-            let (f_lo, f_hi) = (a * speed_m_per_s, b * speed_m_per_s);
-            if f_hi / f_lo > 10.0 {
+            // The ends are moved inside the band by 16 ulps: the road PSD is zero outside it,
+            // and an end point computed at n = a or b can round to just outside (f = n·v, then
+            // n = f / v, and exp(ln(f_hi / f_lo)) ≠ f_hi / f_lo), dropping the end's value, an
+            // O(h) error of the whole integral (up to 1e-3 of the DLC where the load PSD is
+            // flat at the band's top, as with tire damping). The width lost is 3e-15.
+            let nudge = 16.0 * f64::EPSILON;
+            let (f_lo, f_hi) = (
+                a * speed_m_per_s * (1.0 + nudge),
+                b * speed_m_per_s * (1.0 - nudge),
+            );
+            let mut band: Vec<f64> = if f_hi / f_lo > 10.0 {
                 let ratio = (f_hi / f_lo).ln();
                 (0..GRID_POINTS)
                     .map(|k| f_lo * (ratio * k as f64 / (GRID_POINTS - 1) as f64).exp())
                     .collect()
             } else {
-                let n = GRID_POINTS / 4;
+                let n = NARROW_GRID_POINTS;
                 (0..n)
                     .map(|k| f_lo + (f_hi - f_lo) * k as f64 / (n - 1) as f64)
                     .collect()
-            }
+            };
+            // Exactly the (nudged) ends.
+            band[0] = f_lo;
+            *band.last_mut().expect("points") = f_hi;
+            band
         })
         .collect()
 }
@@ -233,7 +252,7 @@ fn point_psd_with(
 /// same whether they come from the cache or not.
 type FrfGrid = std::rc::Rc<Vec<Option<Frf7x4>>>;
 
-/// Grids kept per thread (about 5 MB each for the default grid with images).
+/// Grids kept per thread (about 1.4 MB each for the default grid with four images).
 const FRF_CACHE_ENTRIES: usize = 4;
 
 thread_local! {
@@ -336,6 +355,57 @@ pub fn response_psd(
     out
 }
 
+/// `∫ vals df` over one band by the trapezoidal rule (points without a value skipped).
+fn trapezoid(band: &[f64], vals: &[Option<[f64; 12]>]) -> [f64; 12] {
+    let mut out = [0.0; 12];
+    let mut prev: Option<(f64, &[f64; 12])> = None;
+    for (&f, v) in band.iter().zip(vals) {
+        let Some(v) = v else { continue };
+        if let Some((fp, pv)) = prev {
+            let df = f - fp;
+            for i in 0..12 {
+                out[i] += 0.5 * (v[i] + pv[i]) * df;
+            }
+        }
+        prev = Some((f, v));
+    }
+    out
+}
+
+/// `∫ vals df` over one band by composite Simpson's rule in the grid's own variable: ln f on a
+/// log-spaced band (∫ g df = ∫ g·f d(ln f)), f on a linearly spaced one; `None` where it does
+/// not apply (an even number of points, a point without a value), left to the trapezoid.
+fn simpson(band: &[f64], vals: &[Option<[f64; 12]>]) -> Option<[f64; 12]> {
+    let n = band.len();
+    if n < 3 || n % 2 == 0 {
+        return None;
+    }
+    // Geometric spacing (log grid) or uniform: the ratio of successive steps tells (1 + 1/N
+    // against 1 within rounding).
+    let log = ((band[2] - band[1]) / (band[1] - band[0]) - 1.0).abs() > 1e-6;
+    let h = if log {
+        (band[n - 1] / band[0]).ln() / (n - 1) as f64
+    } else {
+        (band[n - 1] - band[0]) / (n - 1) as f64
+    };
+    let mut out = [0.0; 12];
+    for (k, (&f, v)) in band.iter().zip(vals).enumerate() {
+        let v = v.as_ref()?;
+        let w = if k == 0 || k == n - 1 {
+            1.0
+        } else if k % 2 == 1 {
+            4.0
+        } else {
+            2.0
+        };
+        let w = if log { w * f } else { w };
+        for i in 0..12 {
+            out[i] += w * v[i];
+        }
+    }
+    Some(out.map(|x| x * h / 3.0))
+}
+
 /// Expected drive statistics of the linear model on a stationary Gaussian road at constant
 /// speed. `duration_s` is used only for the VDV expectation [`GAUSSIAN_VDV_FACTOR`]·a_w·T^¼.
 pub fn expected_summary(
@@ -352,29 +422,37 @@ pub fn expected_summary(
     let grid = grid(road, speed_m_per_s);
     let frf = frf_grid(model, &grid);
     let mut responses = frf.iter();
+    let mut totals = [0.0; 12];
     for band in grid {
-        let mut prev: Option<(f64, [f64; 12])> = None;
-        for f in band {
-            // The dynamic stiffness is regular for any damped model; an undamped model exactly at
-            // a natural frequency has an infinite response there, and the point is skipped.
-            let Some(h) = responses.next().expect("a response per grid point") else {
-                continue;
-            };
-            let vals = point_psd_with(model, h, road, l, speed_m_per_s, f, &footprint);
-            if let Some((fp, pv)) = prev {
-                let df = f - fp;
-                for i in 0..4 {
-                    load[i] += 0.5 * (vals[i] + pv[i]) * df;
-                    travel[i] += 0.5 * (vals[4 + i] + pv[4 + i]) * df;
-                }
-                heave += 0.5 * (vals[8] + pv[8]) * df;
-                wk += 0.5 * (vals[9] + pv[9]) * df;
-                roll += 0.5 * (vals[10] + pv[10]) * df;
-                pitch += 0.5 * (vals[11] + pv[11]) * df;
-            }
-            prev = Some((f, vals));
+        let vals: Vec<Option<[f64; 12]>> = band
+            .iter()
+            .map(|&f| {
+                // The dynamic stiffness is regular for any damped model; an undamped model
+                // exactly at a natural frequency has an infinite response there, and the point
+                // is skipped.
+                let h = responses
+                    .next()
+                    .expect("a response per grid point")
+                    .as_ref()?;
+                Some(point_psd_with(
+                    model,
+                    h,
+                    road,
+                    l,
+                    speed_m_per_s,
+                    f,
+                    &footprint,
+                ))
+            })
+            .collect();
+        let band_totals = simpson(&band, &vals).unwrap_or_else(|| trapezoid(&band, &vals));
+        for (t, b) in totals.iter_mut().zip(band_totals) {
+            *t += b;
         }
     }
+    let load: [f64; 4] = std::array::from_fn(|i| totals[i]);
+    let travel: [f64; 4] = std::array::from_fn(|i| totals[4 + i]);
+    let (heave, wk, roll, pitch) = (totals[8], totals[9], totals[10], totals[11]);
     let wheels: BTreeMap<String, WheelSummary> = Wheel::ALL
         .iter()
         .map(|&wh| {
@@ -419,6 +497,35 @@ pub fn expected_summary(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn every_grid_point_lies_inside_its_band() {
+        // The road PSD is zero outside a band, so a grid end whose n = f / v rounds outside
+        // drops its value from the integral (an O(h) error); the ends are nudged inside. Bands
+        // of a class C road at 5 cm with two images each side, at 500 speeds.
+        let zero = |_: f64| 0.0;
+        let (lo, hi, dx) = (0.011, 2.83, 0.05);
+        let mut bands = vec![(lo, hi)];
+        for k in 1..=2 {
+            let c = k as f64 / dx;
+            bands.push((c - hi, c - lo));
+            bands.push((c + lo, c + hi));
+        }
+        let road = RoadSpectrum {
+            track_psd_m3: &zero,
+            cross_psd_m3: &zero,
+            bands_cycles_per_m: bands.clone(),
+        };
+        for i in 0..500 {
+            let v = 1.0 + 0.0731 * i as f64;
+            for (band, &(a, b)) in grid(&road, v).iter().zip(&bands) {
+                for &f in [band[0], band[band.len() - 1]].iter() {
+                    let n = f / v;
+                    assert!(a <= n && n <= b, "v = {v}: n = {n} outside [{a}, {b}]");
+                }
+            }
+        }
+    }
 
     #[test]
     fn gaussian_vdv_factor() {
