@@ -140,8 +140,11 @@ impl<'a> WheelInputs<'a> {
 /// stream itself stays a few references.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ProfileIntegral {
-    left: Vec<f64>,
-    right: Vec<f64>,
+    /// Per node i of the left track: z_i, z_{i+1} (the last node repeats itself) and the
+    /// running integral up to node i: what one footprint end reads, in one place.
+    left: Vec<[f64; 3]>,
+    /// The same for the right track.
+    right: Vec<[f64; 3]>,
 }
 
 impl ProfileIntegral {
@@ -150,10 +153,11 @@ impl ProfileIntegral {
         let run = |z: &[f64]| {
             let mut c = Vec::with_capacity(z.len());
             let mut acc = 0.0;
-            c.push(0.0);
-            for w in z.windows(2) {
-                acc += 0.5 * (w[0] + w[1]) * profile.dx_m;
-                c.push(acc);
+            for (i, &zi) in z.iter().enumerate() {
+                if i > 0 {
+                    acc += 0.5 * (z[i - 1] + zi) * profile.dx_m;
+                }
+                c.push([zi, z.get(i + 1).copied().unwrap_or(zi), acc]);
             }
             c
         };
@@ -240,19 +244,28 @@ impl<'a> WheelInputs<'a> {
 impl FootprintInputs<'_> {
     /// The averaged input on one track at grid position u with half-length h (grid units).
     #[inline]
-    fn averaged(&self, track: &[f64], cum: &[f64], u: f64, h: f64, inv: (f64, f64)) -> WheelInput {
+    fn averaged(
+        &self,
+        track: &[f64],
+        nodes: &[[f64; 3]],
+        u: f64,
+        h: f64,
+        inv: (f64, f64),
+    ) -> WheelInput {
         if h <= 0.0 {
             return self.base.at(track, u);
         }
         let dx = self.base.profile.dx_m;
-        let last = track.len() - 2;
-        // Integral and height of the interpolant at grid position x.
+        let last = nodes.len() - 2;
+        // Integral and height of the interpolant at grid position x (x as i64 truncates toward
+        // zero like the floor for x ≥ 0; a slightly negative x, within the tolerance the
+        // constructor allows, reads node 0).
         let at = |x: f64| -> (f64, f64) {
-            let i = (x.max(0.0) as usize).min(last);
+            let i = ((x as i64).max(0) as usize).min(last);
             let f = x - i as f64;
-            let (a, b) = (track[i], track[i + 1]);
+            let [a, b, cum] = nodes[i];
             let d = b - a;
-            (cum[i] + dx * f * (a + 0.5 * f * d), a + f * d)
+            (cum + dx * f * (a + 0.5 * f * d), a + f * d)
         };
         let (c0, z0) = at(u - h);
         let (c1, z1) = at(u + h);

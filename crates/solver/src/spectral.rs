@@ -416,9 +416,6 @@ pub fn expected_summary(
 ) -> DriveSummary {
     let l = model.wheelbase_m();
     let footprint = Wheel::ALL.map(|w| model.footprint_length_m[w]);
-    let mut load = [0.0; 4];
-    let mut travel = [0.0; 4];
-    let (mut heave, mut wk, mut roll, mut pitch) = (0.0, 0.0, 0.0, 0.0);
     let grid = grid(road, speed_m_per_s);
     let frf = frf_grid(model, &grid);
     let mut responses = frf.iter();
