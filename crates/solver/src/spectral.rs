@@ -377,7 +377,7 @@ fn trapezoid(band: &[f64], vals: &[Option<[f64; 12]>]) -> [f64; 12] {
 /// not apply (an even number of points, a point without a value), left to the trapezoid.
 fn simpson(band: &[f64], vals: &[Option<[f64; 12]>]) -> Option<[f64; 12]> {
     let n = band.len();
-    if n < 3 || n % 2 == 0 {
+    if n < 3 || n.is_multiple_of(2) {
         return None;
     }
     // Geometric spacing (log grid) or uniform: the ratio of successive steps tells (1 + 1/N
