@@ -1,11 +1,12 @@
 //! A whole drive: ISO 8608 class C road generation (two tracks, 5 cm spacing), the four wheel
 //! input stream, Newmark integration at dt = 1 ms and the statistics, at 72 km/h for 10 km and
-//! 20 km: `cargo bench -p ridesim-solver --bench drive`.
+//! 20 km: `cargo bench -p ridesim-solver --bench drive`. The integration is
+//! `Integrator::run_with_statistics`, what the library's drives run (the fast path here).
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use ridesim_model::{Model, ModelOptions, paper_vehicle};
 use ridesim_road::{Iso8608Class, RoadSpec, WheelInputs, generate};
-use ridesim_solver::{DriveStatistics, InitialState, Integrator, SolverOptions};
+use ridesim_solver::{DriveStatistics, InitialState, Integrator, NoSamples, SolverOptions};
 use std::hint::black_box;
 
 fn drive(model: &Model, length_m: f64) -> f64 {
@@ -20,12 +21,13 @@ fn drive(model: &Model, length_m: f64) -> f64 {
     let mut integ = Integrator::new(model, SolverOptions::default()).unwrap();
     let mut stats = DriveStatistics::new(dt, 2.0, model.static_tire_load_n);
     integ
-        .run(
+        .run_with_statistics(
             &mut inputs,
             steps,
             InitialState::StaticOnRoad,
             speed,
             &mut stats,
+            &mut NoSamples,
         )
         .unwrap();
     stats.summary().wheels["fl"].dlc
