@@ -417,44 +417,82 @@ mod avx2 {
         }
     }
 
+    /// Newmark's update in the lanes: a₁ = c_u (u₁ − u) − (c_v v + c_a a),
+    /// v₁ = k_u (u₁ − u) + (k_v v + k_a a), with the parts from the step start computed off the
+    /// step-to-step chain ([`Newmark::parts`]) and the rest one fused multiply–add each
+    /// ([`Newmark::update`]).
+    #[derive(Clone, Copy)]
+    struct Newmark {
+        c_u: __m256d,
+        c_v: __m256d,
+        c_a: __m256d,
+        k_u: __m256d,
+        k_v: __m256d,
+        k_a: __m256d,
+    }
+
+    impl Newmark {
+        #[inline]
+        #[target_feature(enable = "avx2,fma")]
+        fn new(dt: f64, gamma: f64, beta: f64) -> Newmark {
+            let set1 = |x: f64| _mm256_set1_pd(x);
+            Newmark {
+                c_u: set1(1.0 / (beta * dt * dt)),
+                c_v: set1(1.0 / (beta * dt)),
+                c_a: set1(1.0 / (2.0 * beta) - 1.0),
+                k_u: set1(gamma / (beta * dt)),
+                k_v: set1(1.0 - gamma / beta),
+                k_a: set1(dt * (1.0 - gamma / (2.0 * beta))),
+            }
+        }
+
+        /// The parts of a₁ and v₁ from the step start: (c_v v + c_a a, k_v v + k_a a).
+        #[inline]
+        #[target_feature(enable = "avx2,fma")]
+        fn parts(&self, v: S, a: S) -> (S, S) {
+            (
+                S {
+                    b: _mm256_fmadd_pd(self.c_a, a.b, _mm256_mul_pd(self.c_v, v.b)),
+                    w: _mm256_fmadd_pd(self.c_a, a.w, _mm256_mul_pd(self.c_v, v.w)),
+                },
+                S {
+                    b: _mm256_fmadd_pd(self.k_a, a.b, _mm256_mul_pd(self.k_v, v.b)),
+                    w: _mm256_fmadd_pd(self.k_a, a.w, _mm256_mul_pd(self.k_v, v.w)),
+                },
+            )
+        }
+
+        /// (a₁, v₁) from the new displacement `u1`, the old `q` and the [`Newmark::parts`].
+        #[inline]
+        #[target_feature(enable = "avx2,fma")]
+        fn update(&self, u1: S, q: S, (a_part, v_part): (S, S)) -> (S, S) {
+            let db = _mm256_sub_pd(u1.b, q.b);
+            let dw = _mm256_sub_pd(u1.w, q.w);
+            (
+                S {
+                    b: _mm256_fmsub_pd(self.c_u, db, a_part.b),
+                    w: _mm256_fmsub_pd(self.c_u, dw, a_part.w),
+                },
+                S {
+                    b: _mm256_fmadd_pd(self.k_u, db, v_part.b),
+                    w: _mm256_fmadd_pd(self.k_u, dw, v_part.w),
+                },
+            )
+        }
+    }
+
     /// The recurrence alone (see `Integrator::recurrence_only`).
     #[target_feature(enable = "avx2,fma")]
     pub(super) fn recurrence(p: &Pattern, dt: f64, gamma: f64, beta: f64, steps: u64) -> f64 {
         let m = cols(p);
-        let set1 = |x: f64| _mm256_set1_pd(x);
-        let (c_u, c_v, c_a) = (
-            set1(1.0 / (beta * dt * dt)),
-            set1(1.0 / (beta * dt)),
-            set1(1.0 / (2.0 * beta) - 1.0),
-        );
-        let (k_u, k_v, k_a) = (
-            set1(gamma / (beta * dt)),
-            set1(1.0 - gamma / beta),
-            set1(dt * (1.0 - gamma / (2.0 * beta))),
-        );
+        let nm = Newmark::new(dt, gamma, beta);
         let z = _mm256_setzero_pd();
         let (mut q, mut v, mut a) = (S { b: z, w: z }, S { b: z, w: z }, S { b: z, w: z });
-        let f = set1(100.0);
+        let f = _mm256_set1_pd(100.0);
         for _ in 0..steps {
-            let a_part = S {
-                b: _mm256_fmadd_pd(c_a, a.b, _mm256_mul_pd(c_v, v.b)),
-                w: _mm256_fmadd_pd(c_a, a.w, _mm256_mul_pd(c_v, v.w)),
-            };
-            let v_part = S {
-                b: _mm256_fmadd_pd(k_a, a.b, _mm256_mul_pd(k_v, v.b)),
-                w: _mm256_fmadd_pd(k_a, a.w, _mm256_mul_pd(k_v, v.w)),
-            };
+            let parts = nm.parts(v, a);
             let u1 = product(&m, f, q, v, a);
-            let db = _mm256_sub_pd(u1.b, q.b);
-            let dw = _mm256_sub_pd(u1.w, q.w);
-            a = S {
-                b: _mm256_fmsub_pd(c_u, db, a_part.b),
-                w: _mm256_fmsub_pd(c_u, dw, a_part.w),
-            };
-            v = S {
-                b: _mm256_fmadd_pd(k_u, db, v_part.b),
-                w: _mm256_fmadd_pd(k_u, dw, v_part.w),
-            };
+            (a, v) = nm.update(u1, q, parts);
             q = u1;
         }
         arr(q.b)[0]
@@ -558,14 +596,7 @@ mod avx2 {
                         ALL_IN_CONTACT
                     }
                 };
-                let set1 = |x: f64| _mm256_set1_pd(x);
-                // Newmark: a₁ = c_u (u₁ − u) − (c_v v + c_a a), v₁ = k_u (u₁ − u) + (k_v v + k_a a).
-                let c_u = set1(1.0 / (beta * dt * dt));
-                let c_v = set1(1.0 / (beta * dt));
-                let c_a = set1(1.0 / (2.0 * beta) - 1.0);
-                let k_u = set1(gamma / (beta * dt));
-                let k_v = set1(1.0 - gamma / beta);
-                let k_a = set1(dt * (1.0 - gamma / (2.0 * beta)));
+                let nm = Newmark::new(dt, gamma, beta);
                 let mut pattern = pattern_of(loads);
                 let mut block = [[[0.0; 4]; 2]; BLOCK];
                 let mut step = 0u64;
@@ -625,14 +656,7 @@ mod avx2 {
                             vec(e)
                         });
                         // Off the step-to-step chain: the parts of a₁ and v₁ from the step start.
-                        let a_part = S {
-                            b: _mm256_fmadd_pd(c_a, a.b, _mm256_mul_pd(c_v, v.b)),
-                            w: _mm256_fmadd_pd(c_a, a.w, _mm256_mul_pd(c_v, v.w)),
-                        };
-                        let v_part = S {
-                            b: _mm256_fmadd_pd(k_a, a.b, _mm256_mul_pd(k_v, v.b)),
-                            w: _mm256_fmadd_pd(k_a, a.w, _mm256_mul_pd(k_v, v.w)),
-                        };
+                        let parts = nm.parts(v, a);
                         let contact_force = match rate_excess {
                             Some(e) => _mm256_add_pd(road_force, e),
                             None => road_force,
@@ -643,16 +667,7 @@ mod avx2 {
                         let (u1, v1, a1, l1) = loop {
                             let f = _mm256_blendv_pd(neg_st, contact_force, masks[p]);
                             let u1 = product(&fast[p], f, q, v, a);
-                            let db = _mm256_sub_pd(u1.b, q.b);
-                            let dw = _mm256_sub_pd(u1.w, q.w);
-                            let a1 = S {
-                                b: _mm256_fmsub_pd(c_u, db, a_part.b),
-                                w: _mm256_fmsub_pd(c_u, dw, a_part.w),
-                            };
-                            let v1 = S {
-                                b: _mm256_fmadd_pd(k_u, db, v_part.b),
-                                w: _mm256_fmadd_pd(k_u, dw, v_part.w),
-                            };
+                            let (a1, v1) = nm.update(u1, q, parts);
                             let l1 = _mm256_add_pd(
                                 _mm256_add_pd(st, _mm256_mul_pd(kt, _mm256_sub_pd(y1v, u1.w))),
                                 _mm256_mul_pd(ct, _mm256_sub_pd(yd1v, v1.w)),
