@@ -197,6 +197,18 @@ pub fn study(args: &CompareArgs) -> Result<Study> {
     Ok(study)
 }
 
+/// Refuses an output path that is one of the sweep's input files (vehicle, tires, roads,
+/// models), before any work.
+fn check_output_against_inputs(args: &CompareArgs, out: &std::path::Path) -> Result<()> {
+    let inputs = super::common::input_files(
+        args.vehicle.as_deref(),
+        &args.tires,
+        &args.road,
+        &args.models,
+    );
+    super::common::check_outputs(&[out], &inputs)
+}
+
 /// The report is not written: the run was interrupted.
 fn interrupted(staged: StagedDir) -> anyhow::Error {
     drop(staged);
@@ -222,13 +234,7 @@ pub fn run(args: CompareArgs, cancel: &CancelToken) -> Result<()> {
         );
     }
     let study = study(&args)?;
-    let inputs = super::common::input_files(
-        args.vehicle.as_deref(),
-        &args.tires,
-        &args.road,
-        &args.models,
-    );
-    super::common::check_outputs(&[out.as_path()], &inputs)?;
+    check_output_against_inputs(&args, &out)?;
     let staged = StagedDir::create(&out, args.force, Some(cancel))?;
     let mcap_dir = staged.path().join("mcap");
     if args.mcap {
@@ -298,13 +304,7 @@ fn run_shard(args: &CompareArgs, shard: &str, cancel: &CancelToken) -> Result<()
         );
     }
     let study = study(args)?;
-    let inputs = super::common::input_files(
-        args.vehicle.as_deref(),
-        &args.tires,
-        &args.road,
-        &args.models,
-    );
-    super::common::check_outputs(&[out.as_path()], &inputs)?;
+    check_output_against_inputs(args, &out)?;
     // Refused before any work if it exists (without --force) or cannot be written.
     let mut file = AtomicFile::create(&out, args.force, Some(cancel))?;
     let plan = study.shard_plan(n)?;

@@ -8,17 +8,11 @@
 //! the band and drops its value (the O(h) error of the grid before, 4e-4 of the DLC for a
 //! tire-damped point contact, whose load PSD is flat at the band's top), fails it.
 
-use ridesim_model::{Axle, Model, ModelOptions, Wheel, paper_vehicle};
-use ridesim_road::{Iso8608Class, RoadSpec};
-use ridesim_solver::spectral::{RoadSpectrum, expected_summary, response_psd};
+mod common;
 
-fn sinc(x: f64) -> f64 {
-    if x.abs() < 1e-12 {
-        1.0
-    } else {
-        (std::f64::consts::PI * x).sin() / (std::f64::consts::PI * x)
-    }
-}
+use common::with_class_c_spectrum;
+use ridesim_model::{Model, ModelOptions, Wheel, paper_vehicle};
+use ridesim_solver::spectral::{expected_summary, response_psd};
 
 /// Trapezoid of `g` over [lo, hi] on `n` points, log-spaced if the band spans more than a
 /// decade (as the solver's grid), ends 1e-12 inside.
@@ -48,69 +42,41 @@ fn the_grid_integrates_as_a_brute_force_trapezoid() {
     ] {
         let model = Model::new(&paper_vehicle(), options).unwrap();
         let speed = speed_kmh / 3.6;
-        let spec = RoadSpec::class_preset(Iso8608Class::C);
-        let dx = spec.dx_m;
-        let track = 0.5 * (model.track_m(Axle::Front) + model.track_m(Axle::Rear));
-        let images = 2;
-        let sum = |n: f64, cross: bool| -> f64 {
-            (-images..=images)
-                .map(|k| {
-                    let m = (n - k as f64 / dx).abs();
-                    let g = spec.displacement_psd_m3(m);
-                    if cross {
-                        g * spec.coherency(m, track)
-                    } else {
-                        g
-                    }
-                })
-                .sum::<f64>()
-                * sinc(n * dx).powi(4)
-        };
-        let psd = |n: f64| sum(n, false);
-        let cross = |n: f64| sum(n, true);
-        let (lo, hi) = (spec.n_min_cycles_per_m, spec.n_max_cycles_per_m);
-        let mut bands = vec![(lo, hi)];
-        for k in 1..=images {
-            let c = k as f64 / dx;
-            bands.push((c - hi, c - lo));
-            bands.push((c + lo, c + hi));
-        }
-        let road = RoadSpectrum {
-            track_psd_m3: &psd,
-            cross_psd_m3: &cross,
-            bands_cycles_per_m: bands.clone(),
-        };
-        let s = expected_summary(&model, &road, speed, 100.0);
-        for w in Wheel::ALL {
-            let variance: f64 = bands
+        with_class_c_spectrum(&model, 2, |road| {
+            let s = expected_summary(&model, road, speed, 100.0);
+            for w in Wheel::ALL {
+                let variance: f64 = road
+                    .bands_cycles_per_m
+                    .iter()
+                    .map(|&(a, b)| {
+                        brute(a * speed, b * speed, 200_001, &|f| {
+                            response_psd(&model, road, speed, f).tire_load_n2_per_hz[w].clone()
+                        })
+                    })
+                    .sum();
+                let (grid, reference) = (s.wheel(w).dynamic_load_rms_n, variance.sqrt());
+                let rel = (grid / reference - 1.0).abs();
+                eprintln!(
+                    "{speed_kmh} km/h, {}: grid {grid:.9} N, brute force {reference:.9} N, {rel:.2e}",
+                    w.key()
+                );
+                assert!(
+                    rel < 1e-6,
+                    "{}: {grid} against {reference} ({rel:e})",
+                    w.key()
+                );
+            }
+            let heave: f64 = road
+                .bands_cycles_per_m
                 .iter()
                 .map(|&(a, b)| {
                     brute(a * speed, b * speed, 200_001, &|f| {
-                        response_psd(&model, &road, speed, f).tire_load_n2_per_hz[w].clone()
+                        response_psd(&model, road, speed, f).heave_acc_m2_s4_per_hz
                     })
                 })
                 .sum();
-            let (grid, reference) = (s.wheel(w).dynamic_load_rms_n, variance.sqrt());
-            let rel = (grid / reference - 1.0).abs();
-            eprintln!(
-                "{speed_kmh} km/h, {}: grid {grid:.9} N, brute force {reference:.9} N, {rel:.2e}",
-                w.key()
-            );
-            assert!(
-                rel < 1e-6,
-                "{}: {grid} against {reference} ({rel:e})",
-                w.key()
-            );
-        }
-        let heave: f64 = bands
-            .iter()
-            .map(|&(a, b)| {
-                brute(a * speed, b * speed, 200_001, &|f| {
-                    response_psd(&model, &road, speed, f).heave_acc_m2_s4_per_hz
-                })
-            })
-            .sum();
-        let rel = (s.body.heave_acc_rms_m_s2 / heave.sqrt() - 1.0).abs();
-        assert!(rel < 1e-6, "heave: {rel:e}");
+            let rel = (s.body.heave_acc_rms_m_s2 / heave.sqrt() - 1.0).abs();
+            assert!(rel < 1e-6, "heave: {rel:e}");
+        });
     }
 }

@@ -62,11 +62,15 @@ pub fn simulated_dlc(
     Wheel::ALL.map(|w| summary.wheel(w).dlc)
 }
 
-/// The frequency-domain DLC per wheel of the linear interpolant of a class C road at `speed`
-/// (m/s), with the interpolation images k = ±1…±`images` of the road band: the interpolant's
+/// Calls `f` with the spectrum of the linear interpolant of a class C road as the solver sees
+/// it, with the interpolation images k = ±1…±`images` of the road band: the interpolant's
 /// spectrum is Σ_k G(|n − k/Δx|)·sinc⁴(nΔx), and the images carry the slope, hence the
 /// tire-damper force, that the grid adds (`Drive::spectral` of ridesim-sim takes 2).
-pub fn spectral_dlc_with_images(model: &Model, speed: f64, images: i32) -> [f64; 4] {
+pub fn with_class_c_spectrum<R>(
+    model: &Model,
+    images: i32,
+    f: impl FnOnce(&RoadSpectrum) -> R,
+) -> R {
     let spec = RoadSpec::class_preset(Iso8608Class::C);
     let (dx, track) = (spec.dx_m, coherence_track(model));
     let sinc = |x: f64| {
@@ -100,12 +104,19 @@ pub fn spectral_dlc_with_images(model: &Model, speed: f64, images: i32) -> [f64;
         bands.push((c - hi, c - lo));
         bands.push((c + lo, c + hi));
     }
-    let road = RoadSpectrum {
+    f(&RoadSpectrum {
         track_psd_m3: &psd,
         cross_psd_m3: &cross,
         bands_cycles_per_m: bands,
-    };
-    let s = expected_summary(model, &road, speed, 100.0);
+    })
+}
+
+/// The frequency-domain DLC per wheel of the linear interpolant of a class C road at `speed`
+/// (m/s), with the interpolation images k = ±1…±`images` ([`with_class_c_spectrum`]).
+pub fn spectral_dlc_with_images(model: &Model, speed: f64, images: i32) -> [f64; 4] {
+    let s = with_class_c_spectrum(model, images, |road| {
+        expected_summary(model, road, speed, 100.0)
+    });
     Wheel::ALL.map(|w| s.wheel(w).dlc)
 }
 
