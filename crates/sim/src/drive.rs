@@ -465,11 +465,10 @@ impl Drive {
             Some(i) => Some(inputs.clone().with_footprint(i, footprint)?),
             None => None,
         };
-        let inputs: &mut dyn Iterator<Item = ridesim_model::Corners<ridesim_model::WheelInput>> =
-            match averaged.as_mut() {
-                Some(a) => a,
-                None => &mut inputs,
-            };
+        let inputs: &mut dyn ridesim_solver::InputStream = match averaged.as_mut() {
+            Some(a) => a,
+            None => &mut inputs,
+        };
         let mut stats = DriveStatistics::new(
             solver.dt_s,
             self.settings.settle_s,

@@ -22,7 +22,9 @@ struct Analog {
     a: [f64; 3],
 }
 
-fn sections(include_low_pass: bool) -> Vec<Analog> {
+/// The weighting's sections: (high-pass, a–v transition, upward step), and the band-limiting
+/// low-pass.
+fn sections() -> ([Analog; 3], Analog) {
     let (w1, w2, w3, w4, w5, w6) = (
         2.0 * PI * F1,
         2.0 * PI * F2,
@@ -31,7 +33,7 @@ fn sections(include_low_pass: bool) -> Vec<Analog> {
         2.0 * PI * F5,
         2.0 * PI * F6,
     );
-    let mut v = vec![
+    let shaping = [
         // High-pass: 1 / (1 + √2 ω1/s + (ω1/s)²) = s² / (s² + √2 ω1 s + ω1²).
         Analog {
             b: [0.0, 0.0, 1.0],
@@ -52,21 +54,21 @@ fn sections(include_low_pass: bool) -> Vec<Analog> {
             a: [1.0, 1.0 / (Q6 * w6), 1.0 / (w6 * w6)],
         },
     ];
-    if include_low_pass {
-        // Low-pass: 1 / (1 + √2 s/ω2 + (s/ω2)²).
-        v.push(Analog {
-            b: [1.0, 0.0, 0.0],
-            a: [1.0, SQRT_2 / w2, 1.0 / (w2 * w2)],
-        });
-    }
-    v
+    // Low-pass: 1 / (1 + √2 s/ω2 + (s/ω2)²).
+    let low_pass = Analog {
+        b: [1.0, 0.0, 0.0],
+        a: [1.0, SQRT_2 / w2, 1.0 / (w2 * w2)],
+    };
+    (shaping, low_pass)
 }
 
 /// |Wk(f)|, the magnitude of the analog ISO 2631-1 Wk weighting at `f_hz` (band limits included).
 pub fn wk_magnitude(f_hz: f64) -> f64 {
     let s = nalgebra::Complex::new(0.0, 2.0 * PI * f_hz);
-    sections(true)
+    let (shaping, low_pass) = sections();
+    shaping
         .iter()
+        .chain([&low_pass])
         .map(|sec| {
             let num = sec.b[0] + sec.b[1] * s + sec.b[2] * s * s;
             let den = sec.a[0] + sec.a[1] * s + sec.a[2] * s * s;
@@ -123,25 +125,66 @@ impl Biquad {
 /// sit near the Nyquist frequency; ride content lies far below it).
 #[derive(Clone, Debug)]
 pub struct WkFilter {
-    stages: Vec<Biquad>,
+    /// High-pass, a–v transition and upward step, in that order.
+    stages: [Biquad; 3],
+    /// The 100 Hz band-limiting low-pass, last, where the sampling rate allows it.
+    low_pass: Option<Biquad>,
 }
 
 impl WkFilter {
     /// A filter for sample interval `dt_s` (s).
     pub fn new(dt_s: f64) -> Self {
         let include_low_pass = 1.0 / dt_s >= 10.0 * F2;
+        let (stages, low_pass) = sections();
         WkFilter {
-            stages: sections(include_low_pass)
-                .into_iter()
-                .map(|s| Biquad::from_analog(s, dt_s))
-                .collect(),
+            stages: stages.map(|s| Biquad::from_analog(s, dt_s)),
+            low_pass: include_low_pass.then(|| Biquad::from_analog(low_pass, dt_s)),
         }
     }
 
-    /// Filters one sample (m/s² in, weighted m/s² out).
+    /// Filters one sample (m/s² in, weighted m/s² out). The sections are fixed in number and
+    /// held by value, so that a filter that is a local variable of a loop keeps its state in
+    /// registers.
     #[inline]
     pub fn filter(&mut self, acc_m_per_s2: f64) -> f64 {
-        self.stages.iter_mut().fold(acc_m_per_s2, |x, s| s.step(x))
+        let [s0, s1, s2] = &mut self.stages;
+        let y = s2.step(s1.step(s0.step(acc_m_per_s2)));
+        match &mut self.low_pass {
+            Some(lp) => lp.step(y),
+            None => y,
+        }
+    }
+
+    /// The four sections side by side, for a filter run in the four lanes of a vector (one
+    /// section a lane: high-pass, a–v transition, upward step, low-pass; without the low-pass
+    /// the last lane is the identity `y = x`): `[b₀, b₁, b₂, a₁, a₂, z₀, z₁]`, each by lane.
+    pub(crate) fn lanes(&self) -> [[f64; 4]; 7] {
+        const IDENTITY: Biquad = Biquad {
+            b: [1.0, 0.0, 0.0],
+            a: [0.0, 0.0],
+            z: [0.0, 0.0],
+        };
+        let [s0, s1, s2] = self.stages;
+        let all = [s0, s1, s2, self.low_pass.unwrap_or(IDENTITY)];
+        [
+            all.map(|s| s.b[0]),
+            all.map(|s| s.b[1]),
+            all.map(|s| s.b[2]),
+            all.map(|s| s.a[0]),
+            all.map(|s| s.a[1]),
+            all.map(|s| s.z[0]),
+            all.map(|s| s.z[1]),
+        ]
+    }
+
+    /// Sets the sections' states from lanes as [`WkFilter::lanes`] gives them (`z₀`, `z₁`).
+    pub(crate) fn set_lanes(&mut self, z0: [f64; 4], z1: [f64; 4]) {
+        for (i, s) in self.stages.iter_mut().enumerate() {
+            s.z = [z0[i], z1[i]];
+        }
+        if let Some(lp) = &mut self.low_pass {
+            lp.z = [z0[3], z1[3]];
+        }
     }
 }
 

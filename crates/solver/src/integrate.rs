@@ -141,6 +141,26 @@ impl Default for SolverOptions {
     }
 }
 
+/// The road inputs of a drive, the four wheels' heights and rates step by step: any iterator of
+/// them (`&mut it` for an iterator `it`), which [`Integrator::run_with_statistics`] reads a
+/// block of steps at a time through [`InputStream::fill`] (one dynamic call a block instead of
+/// one a step; the iterator's own `next` inlined into the block's loop).
+pub trait InputStream: Iterator<Item = Corners<WheelInput>> {
+    /// Writes the next inputs into `out`, as many as it holds or the stream has left; returns
+    /// how many it wrote (fewer than `out.len()` only at the stream's end).
+    fn fill(&mut self, out: &mut [Corners<WheelInput>]) -> usize {
+        let mut n = 0;
+        for slot in out.iter_mut() {
+            let Some(c) = self.next() else { break };
+            *slot = c;
+            n += 1;
+        }
+        n
+    }
+}
+
+impl<I: Iterator<Item = Corners<WheelInput>>> InputStream for I {}
+
 /// Initial state of a drive.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum InitialState {

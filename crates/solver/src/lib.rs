@@ -44,8 +44,8 @@ pub use comfort::{WkFilter, wk_magnitude};
 pub use error::{SolverError, SolverResult};
 pub use events::{EventBodyMetrics, EventMetrics, EventSummary, EventWheelMetrics, EventWindow};
 pub use integrate::{
-    Contact, InitialState, Integrator, IterationStats, NEWTON_MAX_ITERATIONS, NEWTON_TOLERANCE_M,
-    Scheme, SolverOptions,
+    Contact, InitialState, InputStream, Integrator, IterationStats, NEWTON_MAX_ITERATIONS,
+    NEWTON_TOLERANCE_M, Scheme, SolverOptions,
 };
 pub use sample::{
     BodyState, Flow, NoSamples, Observer, ObserverError, StepSample, Tee, WheelState, gcd,

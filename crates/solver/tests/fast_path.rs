@@ -238,3 +238,54 @@ fn fast_path_equals_the_general_path_class_e_unilateral_with_lift_off() {
         .fold(0.0, f64::max);
     assert!(lift > 0.01, "lift-off fraction {lift}");
 }
+
+/// The Wk filter's wavefront (its four sections one step apart in the fast path's lanes)
+/// completes the samples in flight wherever a drive or a block of steps ends: drives of 1 to
+/// 5 steps (the wavefront not yet full), around the 256-step block, and with the settling
+/// time ending inside the wavefront; the Wk RMS and VDV as the general path's within the
+/// sample tolerance (a few samples are evaluated: the trajectories' last-bit differences are
+/// not averaged out), where a sample lost or counted twice would be a difference of order 1.
+#[test]
+fn wk_wavefront_completes_short_drives_and_blocks() {
+    let model = Model::new(&paper_vehicle(), ModelOptions::default()).unwrap();
+    let inputs = road(&model, Iso8608Class::C, 20.0, 700);
+    let run = |steps: u64, settle_s: f64, fast: bool| {
+        let mut integ = Integrator::new(&model, SolverOptions::default())
+            .unwrap()
+            .with_fast_path(fast);
+        let mut stats = DriveStatistics::new(DT, settle_s, model.static_tire_load_n);
+        let mut it = inputs.iter().copied();
+        integ
+            .run_with_statistics(
+                &mut it,
+                steps,
+                InitialState::StaticOnRoad,
+                20.0,
+                &mut stats,
+                &mut NoSamples,
+            )
+            .unwrap();
+        stats.summary().body
+    };
+    for steps in [1, 2, 3, 4, 5, 255, 256, 257, 259, 600] {
+        for settle_s in [0.0, 0.002, 0.258] {
+            let (f, g) = (run(steps, settle_s, true), run(steps, settle_s, false));
+            let what = format!("{steps} steps, settling {settle_s} s");
+            assert!(g.heave_acc_wk_rms_m_s2.is_finite(), "{what}");
+            close_to(
+                &format!("Wk rms, {what}"),
+                f.heave_acc_wk_rms_m_s2,
+                g.heave_acc_wk_rms_m_s2,
+                g.heave_acc_wk_rms_m_s2.max(1e-300),
+                SAMPLE_TOL,
+            );
+            close_to(
+                &format!("VDV, {what}"),
+                f.vdv_m_s1_75,
+                g.vdv_m_s1_75,
+                g.vdv_m_s1_75.max(1e-300),
+                SAMPLE_TOL,
+            );
+        }
+    }
+}

@@ -10,15 +10,18 @@
 //! - Newmark's a₁ and v₁ are one fused multiply–add each from u₁ − q and a part computed from
 //!   the step start off the chain; the tire loads and the contact pattern (a compare and a
 //!   move-mask) are 4-lane operations;
-//! - the inputs are pulled a block of steps at a time and the statistics run over a block at a
-//!   time from what the steps recorded (no [`crate::StepSample`] is built); other observers get
-//!   samples only at the steps their [`crate::Observer::sample_every`] asks for.
+//! - the inputs are pulled a block of steps at a time ([`InputStream::fill`], one dynamic call
+//!   a block); the statistics are taken step by step in registers, with the four wheels in the
+//!   four lanes, and the ISO 2631 Wk filter's four sections run as a wavefront in the four
+//!   lanes (section L on the sample of L steps before: one section deep per step); no
+//!   [`crate::StepSample`] is built, and other observers get samples only at the steps their
+//!   [`crate::Observer::sample_every`] asks for.
 //!
 //! The product's summation order and fused roundings change results in the last bits (the
 //! tests `fast_path.rs` bound them against the general path: statistics within 1e-12
 //! relative); the rest is the general path's operations.
 
-use super::{ALL_IN_CONTACT, Integrator, Pattern, Scheme};
+use super::{ALL_IN_CONTACT, InputStream, Integrator, Pattern, Scheme};
 use crate::error::{SolverError, SolverResult};
 use crate::sample::{Flow, Observer};
 use crate::stats::DriveStatistics;
@@ -54,7 +57,7 @@ impl Integrator<'_> {
     /// As [`Integrator::run`].
     pub fn run_with_statistics(
         &mut self,
-        inputs: &mut dyn Iterator<Item = Corners<WheelInput>>,
+        inputs: &mut dyn InputStream,
         steps: u64,
         initial: InitialState,
         speed_m_per_s: f64,
@@ -138,8 +141,7 @@ impl Integrator<'_> {
 #[allow(unsafe_code)]
 mod avx2 {
     //! The AVX2 + FMA loop (`unsafe` only for the two conversions between `__m256d` and
-    //! `[f64; 4]`, the scalar reads of the inputs, and its callers' promise that the CPU has
-    //! the features).
+    //! `[f64; 4]` and its callers' promise that the CPU has the features).
 
     use super::*;
     use std::arch::x86_64::*;
@@ -157,21 +159,10 @@ mod avx2 {
         unsafe { std::mem::transmute::<[f64; 4], __m256d>(x) }
     }
 
-    /// The heights and rates of a step's inputs, read one scalar at a time: the iterator has
-    /// just written them, often one field at a time, and wider loads that span several of
-    /// those stores would wait for them to retire (a store-forwarding stall per step).
+    /// The heights and rates of a step's inputs, as (heights, rates) by wheel.
     #[inline]
     fn split(c: &Corners<WheelInput>) -> [[f64; 4]; 2] {
-        let mut out = [[0.0; 4]; 2];
-        for (i, w) in c.0.iter().enumerate() {
-            // SAFETY: reads of two f64 fields through a valid reference; volatile only keeps
-            // the compiler from merging them into wider loads.
-            unsafe {
-                out[0][i] = std::ptr::read_volatile(&w.z_m);
-                out[1][i] = std::ptr::read_volatile(&w.zdot_m_per_s);
-            }
-        }
-        out
+        [c.0.map(|w| w.z_m), c.0.map(|w| w.zdot_m_per_s)]
     }
 
     /// One contact pattern's step matrix as (body half, wheel half) columns: f₀…f₃, then q,
@@ -301,6 +292,19 @@ mod avx2 {
         wk2: f64,
         wk4: f64,
         n: u64,
+        /// The Wk filter as a wavefront: its four sections in the four lanes, section L
+        /// filtering the sample of step `s − L` at step s (the cascade one section deep per
+        /// step instead of four, with each lane the scalar filter's operations: the same
+        /// bits). Coefficients b₀, b₁, b₂, a₁, a₂ and the states z₀, z₁ by lane.
+        wk_coef: [__m256d; 5],
+        wk_z: [__m256d; 2],
+        /// The sections' outputs of the last step (lane L feeds lane L + 1 at the next).
+        wk_y: __m256d,
+        /// The first step of the current wavefront, `None` until a step has been taken since
+        /// the last [`Acc::store`] (which completes the samples in flight).
+        wk_start: Option<u64>,
+        /// The last step taken.
+        last_step: u64,
     }
 
     impl Acc {
@@ -323,12 +327,84 @@ mod avx2 {
                 wk2: stats.wk2,
                 wk4: stats.wk4,
                 n: stats.n,
+                wk_coef: [0, 1, 2, 3, 4].map(|i| vec(stats.wk.lanes()[i])),
+                wk_z: [5, 6].map(|i| vec(stats.wk.lanes()[i])),
+                wk_y: _mm256_setzero_pd(),
+                wk_start: None,
+                last_step: 0,
             }
+        }
+
+        /// One step of the Wk wavefront at `step` (lane 0 of `x` the step's heave
+        /// acceleration), its sections' updates kept only in the lanes set in `active` (`None`:
+        /// all); returns lane 3's output, the weighted sample of step `step − 3`.
+        #[inline]
+        #[target_feature(enable = "avx2,fma")]
+        fn wk_tick(&mut self, x: __m256d, active: Option<__m256d>) -> f64 {
+            let [b0, b1, b2, a1, a2] = self.wk_coef;
+            let [z0, z1] = self.wk_z;
+            // Lane 0 the new sample, lanes 1–3 the outputs of lanes 0–2 at the last step.
+            let xin =
+                _mm256_blend_pd::<0b0001>(_mm256_permute4x64_pd::<0b10_01_00_00>(self.wk_y), x);
+            // Biquad::step: y = b₀x + z₀, z₀ ← b₁x − a₁y + z₁, z₁ ← b₂x − a₂y (unfused).
+            let y = _mm256_add_pd(_mm256_mul_pd(b0, xin), z0);
+            let z0n = _mm256_add_pd(
+                _mm256_sub_pd(_mm256_mul_pd(b1, xin), _mm256_mul_pd(a1, y)),
+                z1,
+            );
+            let z1n = _mm256_sub_pd(_mm256_mul_pd(b2, xin), _mm256_mul_pd(a2, y));
+            self.wk_z = match active {
+                None => [z0n, z1n],
+                Some(m) => [_mm256_blendv_pd(z0, z0n, m), _mm256_blendv_pd(z1, z1n, m)],
+            };
+            self.wk_y = y;
+            _mm256_cvtsd_f64(_mm256_permute4x64_pd::<0xFF>(y))
+        }
+
+        /// Adds the weighted sample of step `sample` to the sums (after the settling steps).
+        #[inline]
+        fn wk_add(&mut self, sample: u64, aw: f64) {
+            if sample >= self.settle_steps {
+                self.wk2 += aw * aw;
+                self.wk4 += aw * aw * aw * aw;
+            }
+        }
+
+        /// The lanes `L` with `lo ≤ L ≤ hi` set.
+        #[inline]
+        #[target_feature(enable = "avx2,fma")]
+        fn lanes_between(lo: u64, hi: u64) -> __m256d {
+            vec(std::array::from_fn(|l| {
+                if (lo..=hi).contains(&(l as u64)) {
+                    f64::from_bits(u64::MAX)
+                } else {
+                    0.0
+                }
+            }))
+        }
+
+        /// Completes the samples still in the wavefront (three steps more with no new sample:
+        /// at the j-th, lane L holds step `last + j − L`'s sample if that is one of the
+        /// wavefront's) and writes the sections' states back into `stats.wk`.
+        #[target_feature(enable = "avx2,fma")]
+        fn wk_drain(&mut self, stats: &mut DriveStatistics) {
+            let Some(start) = self.wk_start.take() else {
+                return;
+            };
+            let k = self.last_step - start;
+            for j in 1..=3u64 {
+                let aw = self.wk_tick(_mm256_setzero_pd(), Some(Self::lanes_between(j, k + j)));
+                if k + j >= 3 {
+                    self.wk_add(self.last_step + j - 3, aw);
+                }
+            }
+            stats.wk.set_lanes(arr(self.wk_z[0]), arr(self.wk_z[1]));
         }
 
         /// Writes the sums back (and zeroes the airborne counts it has added).
         #[target_feature(enable = "avx2,fma")]
         fn store(&mut self, stats: &mut DriveStatistics) {
+            self.wk_drain(stats);
             let w = &mut stats.wheels;
             w.dyn2 = arr(self.dyn2);
             w.prev_dyn = arr(self.prev);
@@ -352,16 +428,7 @@ mod avx2 {
         #[inline]
         #[target_feature(enable = "avx2,fma")]
         #[allow(clippy::too_many_arguments)]
-        fn take(
-            &mut self,
-            step: u64,
-            q: S,
-            a: S,
-            loads: __m256d,
-            jump: __m256d,
-            jump_at: __m256d,
-            wk: &mut crate::comfort::WkFilter,
-        ) {
+        fn take(&mut self, step: u64, q: S, a: S, loads: __m256d, jump: __m256d, jump_at: __m256d) {
             let zero = _mm256_setzero_pd();
             let total = if self.unilateral {
                 _mm256_max_pd(loads, zero)
@@ -369,7 +436,17 @@ mod avx2 {
                 loads
             };
             let f1 = _mm256_sub_pd(total, self.st);
-            let aw = wk.filter(_mm256_cvtsd_f64(a.b));
+            // The Wk wavefront: the weighted sample of step − 3, once the wavefront is three
+            // steps deep (lanes still empty are kept out of the updates until then).
+            let start = *self.wk_start.get_or_insert(step);
+            self.last_step = step;
+            let k = step - start;
+            if k >= 3 {
+                let aw = self.wk_tick(a.b, None);
+                self.wk_add(step - 3, aw);
+            } else {
+                self.wk_tick(a.b, Some(Self::lanes_between(0, k)));
+            }
             if step < self.settle_steps {
                 self.prev = f1;
                 return;
@@ -412,8 +489,6 @@ mod avx2 {
             self.travel_max =
                 _mm256_max_pd(_mm256_andnot_pd(_mm256_set1_pd(-0.0), t), self.travel_max);
             self.body2 = _mm256_add_pd(self.body2, _mm256_mul_pd(a.b, a.b));
-            self.wk2 += aw * aw;
-            self.wk4 += aw * aw * aw * aw;
         }
     }
 
@@ -507,7 +582,7 @@ mod avx2 {
             #[target_feature(enable = $features)]
             pub(super) fn $name(
                 me: &mut Integrator<'_>,
-                inputs: &mut dyn Iterator<Item = Corners<WheelInput>>,
+                inputs: &mut dyn InputStream,
                 steps: u64,
                 initial: InitialState,
                 speed_m_per_s: f64,
@@ -550,6 +625,7 @@ mod avx2 {
                     })
                     .collect();
 
+                let all_in_contact = &fast[ALL_IN_CONTACT];
                 let first = inputs
                     .next()
                     .ok_or(SolverError::InputExhausted { step: 0, steps })?;
@@ -575,7 +651,7 @@ mod avx2 {
                 let mut loads = vec(l0.into());
                 let zero = _mm256_setzero_pd();
                 let mut acc = Acc::load(me, &corner_xy, stats);
-                acc.take(0, q, a, loads, zero, zero, &mut stats.wk);
+                acc.take(0, q, a, loads, zero, zero);
                 if every != 0
                     && me.emit(
                         0,
@@ -587,6 +663,7 @@ mod avx2 {
                         observer,
                     )? == Flow::Stop
                 {
+                    acc.store(stats);
                     return Ok(0);
                 }
                 let pattern_of = |l: __m256d| -> usize {
@@ -598,17 +675,16 @@ mod avx2 {
                 };
                 let nm = Newmark::new(dt, gamma, beta);
                 let mut pattern = pattern_of(loads);
+                let mut raw = [Corners::<WheelInput>::default(); BLOCK];
                 let mut block = [[[0.0; 4]; 2]; BLOCK];
                 let mut step = 0u64;
                 while step < steps {
                     let n = (steps - step).min(BLOCK as u64) as usize;
                     // Pull the block's inputs (a shortage is reported at its step, after the steps
                     // before it are done).
-                    let mut have = 0;
-                    for slot in block.iter_mut().take(n) {
-                        let Some(next) = inputs.next() else { break };
-                        *slot = split(&next);
-                        have += 1;
+                    let have = inputs.fill(&mut raw[..n]);
+                    for (slot, c) in block.iter_mut().zip(&raw[..have]) {
+                        *slot = split(c);
                     }
                     let mut outcome: Option<SolverResult<u64>> = None;
                     for &[y1, yd1] in &block[..have] {
@@ -665,8 +741,15 @@ mod avx2 {
                         let mut consistent = false;
                         let mut pass = 0;
                         let (u1, v1, a1, l1) = loop {
-                            let f = _mm256_blendv_pd(neg_st, contact_force, masks[p]);
-                            let u1 = product(&fast[p], f, q, v, a);
+                            // All wheels in contact, the usual case, by a branch on the
+                            // pattern rather than by its value: the branch is predicted, so the
+                            // step's matrix and force do not wait for the last step's loads.
+                            let u1 = if p == ALL_IN_CONTACT {
+                                product(all_in_contact, contact_force, q, v, a)
+                            } else {
+                                let f = _mm256_blendv_pd(neg_st, contact_force, masks[p]);
+                                product(&fast[p], f, q, v, a)
+                            };
                             let (a1, v1) = nm.update(u1, q, parts);
                             let l1 = _mm256_add_pd(
                                 _mm256_add_pd(st, _mm256_mul_pd(kt, _mm256_sub_pd(y1v, u1.w))),
@@ -733,7 +816,7 @@ mod avx2 {
                                 (vec(j), vec(at))
                             }
                         };
-                        acc.take(step, q, a, loads, jump, jump_at, &mut stats.wk);
+                        acc.take(step, q, a, loads, jump, jump_at);
                         if every != 0 && step.is_multiple_of(every) {
                             match me.emit(
                                 step,
