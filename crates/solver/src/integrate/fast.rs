@@ -775,13 +775,15 @@ mod avx2 {
                                 a.w = _mm256_sub_pd(a.w, _mm256_mul_pd(minv_w, e));
                             }
                             loads = l1;
+                            // = pattern_of(loads): a consistent solve's loads have its pattern.
+                            pattern = p;
                         } else {
                             let (acc, l) =
                                 me.acceleration(&q.to7(), &v.to7(), &y1.into(), &yd1.into());
                             a = S::from7(&acc);
                             loads = vec(l.into());
+                            pattern = pattern_of(loads);
                         }
-                        pattern = pattern_of(loads);
                         y = y1;
                         yd = yd1;
                         let fin =
