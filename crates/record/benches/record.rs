@@ -88,6 +88,7 @@ fn record(options: &RecorderOptions) -> (u64, usize) {
 
 fn bench(c: &mut Criterion) {
     let variants = [
+        // The default: zstd level 1 with two workers.
         ("zstd1", RecorderOptions::new()),
         // The recorder before the background writer: everything on the caller's thread,
         // single-threaded zstd, 1 MiB chunks.
@@ -98,6 +99,8 @@ fn bench(c: &mut Criterion) {
                 .compression_threads(0)
                 .chunk_size_bytes(1 << 20),
         ),
+        // The default before 2026-12-15: one zstd worker.
+        ("zstd1_w1", RecorderOptions::new().compression_threads(1)),
         ("zstd3", RecorderOptions::new().compression_level(3)),
         ("lz4", RecorderOptions::new().compression(Compression::Lz4)),
         (

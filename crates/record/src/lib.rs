@@ -15,7 +15,8 @@
 //! [`RecordError::NonFinite`]); log times are integer nanoseconds, start above zero
 //! ([`BASE_TIME_NS`] = simulation time 0) and never decrease; each JSON `timestamp` equals its
 //! message's log time; the bytes depend only on the inputs (no wall clock; zstd with a fixed
-//! count of one worker thread; the background writer thread keeps every record's order).
+//! count of worker threads, whose output does not depend on the count; the background writer
+//! thread keeps every record's order).
 //! [`FileRecorder`] writes to a temporary name and renames on [`FileRecorder::finish`], so the
 //! target path never holds a truncated file.
 //!

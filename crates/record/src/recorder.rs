@@ -59,7 +59,7 @@ impl Default for RecorderOptions {
             compression: Compression::Zstd,
             chunk_size_bytes: DEFAULT_CHUNK_SIZE_BYTES,
             compression_level: 1,
-            compression_threads: 1,
+            compression_threads: 2,
             background_writer: true,
             byte_limit: None,
         }
@@ -67,7 +67,7 @@ impl Default for RecorderOptions {
 }
 
 impl RecorderOptions {
-    /// zstd level 1 with one zstd worker, 4 MiB chunks, a background writer thread, no size
+    /// zstd level 1 with two zstd workers, 4 MiB chunks, a background writer thread, no size
     /// limit.
     pub fn new() -> Self {
         Self::default()
@@ -86,10 +86,11 @@ impl RecorderOptions {
         self
     }
 
-    /// zstd's own worker threads (default 1; 0 = zstd compresses on the thread that writes the
+    /// zstd's own worker threads (default 2; 0 = zstd compresses on the thread that writes the
     /// chunk). zstd cuts a chunk into jobs of 2 MiB at level 1 and compresses each on a worker
-    /// while the writer fills the next, so with the default 4 MiB chunks the compression of
-    /// one half of a chunk overlaps the writing of the other. zstd's output depends on whether
+    /// while the writer fills the next, so with the default 4 MiB chunks the two halves of a
+    /// chunk compress side by side while the writer fills the next (docs/foxglove.md: 20–40 %
+    /// more messages/s than one worker on 2 cores, about 2.5 MB more memory). zstd's output depends on whether
     /// it has workers but not on how many or on timing: a fixed count gives the same bytes on
     /// every machine.
     pub fn compression_threads(mut self, n: u32) -> Self {

@@ -477,3 +477,27 @@ fn geometry_is_validated() {
     r.right_m.pop();
     assert!(r.validate().is_err());
 }
+
+/// zstd's output depends on whether it has workers, not on how many: the default of two
+/// workers writes the bytes of one worker and of three (several chunks), so the file is the
+/// same on every machine whatever the count.
+#[test]
+fn zstd_worker_count_does_not_change_the_bytes() {
+    let record = |threads: u32| {
+        record_with(
+            6000,
+            &RecorderOptions::new()
+                .compression_threads(threads)
+                .chunk_size_bytes(256 * 1024),
+        )
+    };
+    let (two, stats) = record(2);
+    assert!(stats.chunk_count >= 3, "{} chunks", stats.chunk_count);
+    assert_eq!(
+        RecorderOptions::new(),
+        RecorderOptions::new().compression_threads(2)
+    );
+    for threads in [1, 3] {
+        assert!(record(threads).0 == two, "{threads} workers");
+    }
+}
