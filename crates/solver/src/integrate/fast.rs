@@ -276,6 +276,8 @@ mod avx2 {
     /// they fill the latency of the step-to-step chain.
     struct Acc {
         unilateral: bool,
+        /// Whether the drive has road nodes (the load-jump terms then run in every step).
+        node_lanes: bool,
         settle_steps: u64,
         st: __m256d,
         xs: __m256d,
@@ -313,6 +315,7 @@ mod avx2 {
             let w = &stats.wheels;
             Acc {
                 unilateral: me.options.contact == Contact::Unilateral,
+                node_lanes: me.node_wheels != 0,
                 settle_steps: stats.settle_steps,
                 st: vec(me.static_load.into()),
                 xs: vec(corner_xy.map(|c| c.0)),
@@ -458,7 +461,9 @@ mod avx2 {
             );
             let d = _mm256_add_pd(self.dyn2, _mm256_mul_pd(f1, f1));
             let has_jump = _mm256_cmp_pd::<_CMP_NEQ_UQ>(jump, zero);
-            self.dyn2 = if _mm256_movemask_pd(has_jump) != 0 {
+            // With road nodes on, whether the step has a jump is data: computed and blended
+            // in every step rather than branched on.
+            self.dyn2 = if self.node_lanes || _mm256_movemask_pd(has_jump) != 0 {
                 // load_jump_excess, lane by lane the same operations.
                 let (one, half) = (_mm256_set1_pd(1.0), _mm256_set1_pd(0.5));
                 let th = jump_at;
@@ -573,6 +578,31 @@ mod avx2 {
         arr(q.b)[0]
     }
 
+    /// The road nodes of a step in the lanes: [`super::StepNodes`] and the road-rate force's
+    /// excess over the scheme's end-point weights (zero in the lanes without a node).
+    struct VNodes {
+        nodes: usize,
+        at: __m256d,
+        rate_jump: __m256d,
+        jump: __m256d,
+        /// The tire loads at the step start.
+        loads: __m256d,
+        excess: __m256d,
+    }
+
+    impl VNodes {
+        /// As the general path's record, for the observers' samples.
+        fn step_nodes(&self) -> super::super::StepNodes {
+            super::super::StepNodes {
+                nodes: self.nodes,
+                at: arr(self.at).into(),
+                rate_jump: arr(self.rate_jump).into(),
+                jump: arr(self.jump).into(),
+                loads: arr(self.loads).into(),
+            }
+        }
+    }
+
     /// Defines the integration loop `$name` compiled for `$features` (the same source for
     /// each instruction set; with AVX-512VL the loop has 32 vector registers instead of 16
     /// and spills less).
@@ -674,6 +704,10 @@ mod avx2 {
                     }
                 };
                 let nm = Newmark::new(dt, gamma, beta);
+                let (one, h) = (_mm256_set1_pd(1.0), _mm256_set1_pd(dt));
+                let (gamma_v, one_minus_gamma) =
+                    (_mm256_set1_pd(gamma), _mm256_set1_pd(1.0 - gamma));
+                let node_lanes = me.node_wheels != 0;
                 let mut pattern = pattern_of(loads);
                 let mut raw = [Corners::<WheelInput>::default(); BLOCK];
                 let mut block = [[[0.0; 4]; 2]; BLOCK];
@@ -708,29 +742,52 @@ mod avx2 {
                             _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_NEQ_UQ>(yd1v, vec(yd)))
                                 as usize;
                         let nodes = changed & me.node_wheels;
-                        let node_info = (nodes != 0).then(|| {
-                            me.step_nodes(
-                                nodes,
-                                (&y.into(), &yd.into()),
-                                (&y1.into(), &yd1.into()),
-                                &arr(loads).into(),
-                            )
-                        });
-                        let rate_excess = node_info.as_ref().map(|n| {
-                            let (yv, ydv, y1n, yd1n) = (
-                                super::super::Vec4::from(y),
-                                super::super::Vec4::from(yd),
-                                super::super::Vec4::from(y1),
-                                super::super::Vec4::from(yd1),
+                        // The road nodes passed in the step (`Integrator::step_nodes` and the
+                        // general path's rate excess, the same operations lane by lane). With
+                        // road nodes on they are computed in every step, zero in the lanes
+                        // without a node: whether a wheel passed a node is data (40 % of the
+                        // steps at 72 km/h on a 5 cm grid), and a mispredicted branch costs
+                        // more than the arithmetic.
+                        let node_info = node_lanes.then(|| {
+                            let (yv, ydv) = (vec(y), vec(yd));
+                            let keep = _mm256_and_pd(masks[nodes], one);
+                            let rate_jump = _mm256_mul_pd(_mm256_sub_pd(yd1v, ydv), keep);
+                            let den = _mm256_add_pd(
+                                _mm256_mul_pd(rate_jump, h),
+                                _mm256_sub_pd(one, keep),
                             );
-                            let e: [f64; 4] =
-                                ((y1n - yv) / dt - ydv * (1.0 - gamma) - yd1n * gamma)
-                                    .component_mul(&me.ct)
-                                    .component_mul(&super::super::lanes(n.nodes))
-                                    .map(|x| x / gamma)
-                                    .into();
-                            vec(e)
+                            let theta = _mm256_div_pd(
+                                _mm256_sub_pd(_mm256_mul_pd(yd1v, h), _mm256_sub_pd(y1v, yv)),
+                                den,
+                            );
+                            let at =
+                                _mm256_mul_pd(_mm256_min_pd(_mm256_max_pd(theta, zero), one), keep);
+                            let excess = _mm256_div_pd(
+                                _mm256_mul_pd(
+                                    _mm256_mul_pd(
+                                        _mm256_sub_pd(
+                                            _mm256_sub_pd(
+                                                _mm256_div_pd(_mm256_sub_pd(y1v, yv), h),
+                                                _mm256_mul_pd(ydv, one_minus_gamma),
+                                            ),
+                                            _mm256_mul_pd(yd1v, gamma_v),
+                                        ),
+                                        ct,
+                                    ),
+                                    keep,
+                                ),
+                                gamma_v,
+                            );
+                            VNodes {
+                                nodes,
+                                at,
+                                rate_jump,
+                                jump: _mm256_mul_pd(rate_jump, ct),
+                                loads,
+                                excess,
+                            }
                         });
+                        let rate_excess = node_info.as_ref().map(|n| n.excess);
                         // Off the step-to-step chain: the parts of a₁ and v₁ from the step start.
                         let parts = nm.parts(v, a);
                         let contact_force = match rate_excess {
@@ -805,17 +862,19 @@ mod avx2 {
                         let (jump, jump_at) = match &node_info {
                             None => (zero, zero),
                             Some(nd) => {
-                                let load_arr = arr(loads);
-                                let (mut j, mut at) = ([0.0; 4], [0.0; 4]);
-                                for (i, &load) in load_arr.iter().enumerate() {
-                                    if nd.nodes & (1 << i) != 0
-                                        && (!unilateral || (nd.loads[i] > 0.0 && load > 0.0))
-                                    {
-                                        j[i] = nd.jump[i];
-                                        at[i] = nd.at[i];
-                                    }
+                                // Under unilateral contact only for wheels loaded at both ends
+                                // of the step.
+                                let mut m = masks[nd.nodes];
+                                if unilateral {
+                                    m = _mm256_and_pd(
+                                        m,
+                                        _mm256_and_pd(
+                                            _mm256_cmp_pd::<_CMP_GT_OQ>(nd.loads, zero),
+                                            _mm256_cmp_pd::<_CMP_GT_OQ>(loads, zero),
+                                        ),
+                                    );
                                 }
-                                (vec(j), vec(at))
+                                (_mm256_and_pd(nd.jump, m), _mm256_and_pd(nd.at, m))
                             }
                         };
                         acc.take(step, q, a, loads, jump, jump_at);
@@ -826,7 +885,11 @@ mod avx2 {
                                 (&q.to7(), &v.to7(), &a.to7()),
                                 (&y.into(), &yd.into()),
                                 &arr(loads).into(),
-                                node_info.as_ref(),
+                                node_info
+                                    .as_ref()
+                                    .filter(|n| n.nodes != 0)
+                                    .map(VNodes::step_nodes)
+                                    .as_ref(),
                                 observer,
                             ) {
                                 Ok(Flow::Continue) => {}
