@@ -17,7 +17,7 @@ use ridesim_road::{
 use ridesim_solver::{
     Contact, DriveStatistics, DriveSummary, Flow, InitialState, Integrator, Observer,
     ObserverError, Scheme, SolverOptions, StepSample, Tee,
-    spectral::{ResponsePsd, RoadSpectrum, expected_summary, response_psd},
+    spectral::{ResponsePsd, RoadSpectrum, expected_summary, image_bands, response_psd},
 };
 use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
@@ -620,16 +620,10 @@ impl Drive {
         };
         let psd = |n: f64| sum(n, 0);
         let cross = |n: f64| sum(n, 1);
-        let mut bands = vec![(lo, hi)];
-        for k in 1..=images {
-            let c = k as f64 / dx;
-            bands.push((c - hi, c - lo));
-            bands.push((c + lo, c + hi));
-        }
         let spectrum = RoadSpectrum {
             track_psd_m3: &psd,
             cross_psd_m3: &cross,
-            bands_cycles_per_m: bands,
+            bands_cycles_per_m: image_bands(lo, hi, dx, images),
         };
         Some(f(&spectrum))
     }

@@ -45,6 +45,20 @@ pub struct RoadSpectrum<'a> {
     pub bands_cycles_per_m: Vec<(f64, f64)>,
 }
 
+/// The bands (cycles/m) of a road band [`lo`, `hi`] and its `images` images on each side of
+/// the multiples k/Δx (k = 1 … `images`) that the linear interpolant of a profile sampled at
+/// `dx_m` adds: the band itself, then for each k the images below and above k/Δx, for
+/// [`RoadSpectrum::bands_cycles_per_m`] (no images for `images` ≤ 0).
+pub fn image_bands(lo: f64, hi: f64, dx_m: f64, images: i32) -> Vec<(f64, f64)> {
+    let mut bands = vec![(lo, hi)];
+    for k in 1..=images {
+        let c = f64::from(k) / dx_m;
+        bands.push((c - hi, c - lo));
+        bands.push((c + lo, c + hi));
+    }
+    bands
+}
+
 /// Number of frequency points of the integration grid per band spanning more than a decade
 /// (log-spaced; odd, for Simpson's rule in ln f). With the band ends inside the band, 1001
 /// points agree with a 16 000-point trapezoid within 1.2e-8 of the DLC over the whole default
@@ -502,12 +516,7 @@ mod tests {
         // of a class C road at 5 cm with two images each side, at 500 speeds.
         let zero = |_: f64| 0.0;
         let (lo, hi, dx) = (0.011, 2.83, 0.05);
-        let mut bands = vec![(lo, hi)];
-        for k in 1..=2 {
-            let c = k as f64 / dx;
-            bands.push((c - hi, c - lo));
-            bands.push((c + lo, c + hi));
-        }
+        let bands = image_bands(lo, hi, dx, 2);
         let road = RoadSpectrum {
             track_psd_m3: &zero,
             cross_psd_m3: &zero,

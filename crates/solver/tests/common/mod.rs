@@ -5,7 +5,7 @@
 
 use ridesim_model::{Axle, Model, ModelOptions, Wheel, paper_vehicle};
 use ridesim_road::{AmplitudeMode, Iso8608Class, RoadSpec, TwoTrackProfile, WheelInputs, generate};
-use ridesim_solver::spectral::{RoadSpectrum, expected_summary};
+use ridesim_solver::spectral::{RoadSpectrum, expected_summary, image_bands};
 use ridesim_solver::{Contact, DriveStatistics, InitialState, Integrator, Scheme, SolverOptions};
 
 /// Settling time of the statistics, s (the default).
@@ -98,16 +98,10 @@ pub fn with_class_c_spectrum<R>(
     let psd = |n: f64| sum(n, false);
     let cross = |n: f64| sum(n, true);
     let (lo, hi) = (spec.n_min_cycles_per_m, spec.n_max_cycles_per_m);
-    let mut bands = vec![(lo, hi)];
-    for k in 1..=images {
-        let c = k as f64 / dx;
-        bands.push((c - hi, c - lo));
-        bands.push((c + lo, c + hi));
-    }
     f(&RoadSpectrum {
         track_psd_m3: &psd,
         cross_psd_m3: &cross,
-        bands_cycles_per_m: bands,
+        bands_cycles_per_m: image_bands(lo, hi, dx, images),
     })
 }
 
