@@ -240,8 +240,8 @@ fn fast_path_equals_the_general_path_class_e_unilateral_with_lift_off() {
 }
 
 /// The Wk filter's wavefront (its four sections one step apart in the fast path's lanes)
-/// completes the samples in flight wherever a drive or a block of steps ends: drives of 1 to
-/// 5 steps (the wavefront not yet full), around the 256-step block, and with the settling
+/// completes the samples in flight wherever a drive ends: drives of 1 to 5 steps (the
+/// wavefront not yet full), ending around the 256-step block of inputs, and with the settling
 /// time ending inside the wavefront; the Wk RMS and VDV as the general path's within the
 /// sample tolerance (a few samples are evaluated: the trajectories' last-bit differences are
 /// not averaged out), where a sample lost or counted twice would be a difference of order 1.

@@ -302,8 +302,8 @@ mod avx2 {
         wk_z: [__m256d; 2],
         /// The sections' outputs of the last step (lane L feeds lane L + 1 at the next).
         wk_y: __m256d,
-        /// The first step of the current wavefront, `None` until a step has been taken since
-        /// the last [`Acc::store`] (which completes the samples in flight).
+        /// The first step of the wavefront, `None` until a step has been taken (and again
+        /// after [`Acc::store`], which completes the samples in flight).
         wk_start: Option<u64>,
         /// The last step taken.
         last_step: u64,
@@ -313,6 +313,7 @@ mod avx2 {
         #[target_feature(enable = "avx2,fma")]
         fn load(me: &Integrator<'_>, corner_xy: &[(f64, f64); 4], stats: &DriveStatistics) -> Acc {
             let w = &stats.wheels;
+            let [b0, b1, b2, a1, a2, z0, z1] = stats.wk.lanes();
             Acc {
                 unilateral: me.options.contact == Contact::Unilateral,
                 node_lanes: me.node_wheels != 0,
@@ -330,8 +331,8 @@ mod avx2 {
                 wk2: stats.wk2,
                 wk4: stats.wk4,
                 n: stats.n,
-                wk_coef: [0, 1, 2, 3, 4].map(|i| vec(stats.wk.lanes()[i])),
-                wk_z: [5, 6].map(|i| vec(stats.wk.lanes()[i])),
+                wk_coef: [b0, b1, b2, a1, a2].map(vec),
+                wk_z: [z0, z1].map(vec),
                 wk_y: _mm256_setzero_pd(),
                 wk_start: None,
                 last_step: 0,
@@ -404,7 +405,8 @@ mod avx2 {
             stats.wk.set_lanes(arr(self.wk_z[0]), arr(self.wk_z[1]));
         }
 
-        /// Writes the sums back (and zeroes the airborne counts it has added).
+        /// Completes the Wk samples in flight and writes the sums back (and zeroes the airborne
+        /// counts it has added): once, where the drive ends.
         #[target_feature(enable = "avx2,fma")]
         fn store(&mut self, stats: &mut DriveStatistics) {
             self.wk_drain(stats);
@@ -904,17 +906,21 @@ mod avx2 {
                             }
                         }
                     }
-                    acc.store(stats);
+                    // The sums stay in registers to the end of the drive (where `store`
+                    // completes the Wk samples in flight and writes them back).
                     if let Some(o) = outcome {
+                        acc.store(stats);
                         return o;
                     }
                     if have < n {
+                        acc.store(stats);
                         return Err(SolverError::InputExhausted {
                             step: step + 1,
                             steps,
                         });
                     }
                 }
+                acc.store(stats);
                 Ok(steps)
             }
         };
