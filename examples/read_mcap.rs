@@ -44,7 +44,7 @@ fn main() -> anyhow::Result<()> {
     for c in &check.channels {
         let (topic, n) = (&c.topic, c.message_count);
         let schema = c.schema_name.as_deref().unwrap_or("-");
-        println!("  {topic:<10} {schema:<26} {n:>6} messages");
+        println!("  {topic:<10} {schema:<34} {n:>6} messages");
     }
     // The whole file in memory is fine here (`check_file` streams it).
     let bytes = std::fs::read(&path)?;
@@ -52,7 +52,10 @@ fn main() -> anyhow::Result<()> {
     let wheel_fl = messages.filter(|m| !matches!(m, Ok(m) if m.channel.topic != "/wheel/fl"));
     for m in wheel_fl.take(5) {
         let m = m?;
-        let json: serde_json::Value = serde_json::from_slice(&m.data)?;
+        // JSON or CDR (the default): decoded into the same object either way.
+        let schema = m.channel.schema.as_ref().map_or("", |s| s.name.as_str());
+        let json = decode_message(schema, &m.channel.message_encoding, &m.data)
+            .map_err(anyhow::Error::msg)?;
         let load = json["tire_load_n"].as_f64().unwrap_or(f64::NAN);
         println!("  /wheel/fl at {} ns: tire load {load:.1} N", m.log_time);
     }

@@ -111,6 +111,43 @@ fn drive_writes_a_complete_indexed_file_that_inspect_accepts() {
     assert!(std::fs::read(&path).unwrap() == std::fs::read(&again).unwrap());
 }
 
+/// `--mcap-encoding`: CDR by default, JSON on request; the same tire loads either way, and the
+/// CDR file the smaller; a bad value or the flag without `--mcap` is a one-line error.
+#[test]
+fn mcap_encoding_picks_cdr_or_json_signals() {
+    let dir = scratch("cli_mcap_encoding");
+    let encodings = |path: &Path| -> BTreeMap<String, String> {
+        let bytes = std::fs::read(path).unwrap();
+        let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+        summary
+            .channels
+            .values()
+            .map(|c| (c.topic.clone(), c.message_encoding.clone()))
+            .collect()
+    };
+    let (cdr, json) = (dir.join("cdr.mcap"), dir.join("json.mcap"));
+    assert_eq!(drive_mcap(&cdr, &[]).code, 0);
+    let run = drive_mcap(&json, &["--mcap-encoding", "json"]);
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    let (c, j) = (encodings(&cdr), encodings(&json));
+    for topic in ["/body", "/wheel/fl", "/wheel/rr"] {
+        assert_eq!((c[topic].as_str(), j[topic].as_str()), ("cdr", "json"));
+    }
+    assert_eq!((c["/tf"].as_str(), j["/tf"].as_str()), ("json", "json"));
+    assert_eq!(
+        wheel_loads(&cdr, "/wheel/rl"),
+        wheel_loads(&json, "/wheel/rl")
+    );
+    let size = |p: &Path| std::fs::metadata(p).unwrap().len();
+    assert!(size(&cdr) < size(&json), "{} {}", size(&cdr), size(&json));
+    let run = drive_mcap(&dir.join("bad.mcap"), &["--mcap-encoding", "xml"]);
+    assert_bad_input(&run, &["--mcap-encoding", "xml", "cdr", "json"]);
+    let mut args = DRIVE.to_vec();
+    args.extend(["--mcap-encoding", "json"]);
+    let run = ridesim(&args);
+    assert_bad_input(&run, &["--mcap"]);
+}
+
 #[test]
 fn rates_decimate_the_topics() {
     let dir = scratch("cli_mcap_rates");
@@ -133,9 +170,8 @@ fn rates_decimate_the_topics() {
     assert_bad_input(&run, &["--record-rate-hz", "`full`", "fast"]);
 }
 
-/// `(log time, tire_load_n)` of every message of `topic`. The number is parsed from its JSON
-/// text with Rust's correctly rounded `f64` parser (serde_json's default float parser may be
-/// one unit in the last place off).
+/// `(log time, tire_load_n)` of every message of `topic`, decoded from CDR (the default) or
+/// JSON (whose numbers `decode_message` parses correctly rounded).
 fn wheel_loads(path: &Path, topic: &str) -> Vec<(u64, f64)> {
     let bytes = std::fs::read(path).unwrap();
     mcap::MessageStream::new(&bytes)
@@ -143,11 +179,9 @@ fn wheel_loads(path: &Path, topic: &str) -> Vec<(u64, f64)> {
         .map(Result::unwrap)
         .filter(|m| m.channel.topic == topic)
         .map(|m| {
-            let text = std::str::from_utf8(&m.data).unwrap();
-            let key = "\"tire_load_n\":";
-            let start = text.find(key).unwrap() + key.len();
-            let len = text[start..].find([',', '}']).unwrap();
-            (m.log_time, text[start..start + len].parse().unwrap())
+            let schema = &m.channel.schema.as_ref().unwrap().name;
+            let v = ridesim_record::decode_message(schema, &m.channel.message_encoding, &m.data);
+            (m.log_time, v.unwrap()["tire_load_n"].as_f64().unwrap())
         })
         .collect()
 }

@@ -108,7 +108,9 @@ fn a_pothole_drive_with_the_nonlinear_preset_reports_and_records_the_bump_stops(
     for m in mcap::MessageStream::new(&bytes).unwrap() {
         let m = m.unwrap();
         if m.channel.topic == "/wheel/fl" {
-            let v: Value = serde_json::from_slice(&m.data).unwrap();
+            let schema = m.channel.schema.as_ref().unwrap();
+            assert_eq!(schema.name, ridesim_record::CDR_WHEEL_ELEMENTS_SCHEMA);
+            let v = ridesim_record::decode_message(&schema.name, "cdr", &m.data).unwrap();
             peak_fl = peak_fl.max(v["bump_stop_force_n"].as_f64().expect("recorded"));
             assert!(v["damper_force_n"].is_f64() && v["rebound_stop_force_n"].is_f64());
             messages += 1;

@@ -131,6 +131,7 @@ def drive(
     overwrite: bool = False,
     psd: bool = False,
     psd_segment_s: float = 4.096,
+    mcap_encoding: str = "cdr",
 ) -> Dict[str, Any]:
     """One drive (``ridesim drive``), with the same defaults.
 
@@ -141,8 +142,9 @@ def drive(
     ``heave_acc_m_s2``, ``tire_load_n_fl``, ...; see docs/library.md) as NumPy arrays, every
     step or at ``record_rate_hz``. ``mcap`` also records the drive for Foxglove, its signal
     topics at ``record_rate_hz`` or by default at 200 Hz (every 5th step at dt = 1 ms; pass
-    ``1 / dt_s`` for every step; see docs/foxglove.md); an existing file is replaced only with
-    ``overwrite=True``.
+    ``1 / dt_s`` for every step; see docs/foxglove.md), ``/body`` and ``/wheel/*`` in ROS 2 CDR
+    or with ``mcap_encoding="json"`` as JSON (:func:`read_mcap` reads both); an existing file is
+    replaced only with ``overwrite=True``.
     """
     out = _native.drive(
         road_class=road_class,
@@ -166,6 +168,7 @@ def drive(
         overwrite=overwrite,
         psd=psd,
         psd_segment_s=float(psd_segment_s),
+        mcap_encoding=mcap_encoding,
     )
     for key in ("series", "psd"):
         if key in out:
@@ -210,8 +213,8 @@ def read_mcap(
 ) -> Dict[str, Dict[str, np.ndarray]]:
     """The signals of a ridesim MCAP recording as NumPy arrays.
 
-    ``{topic: {"log_time_s": t, field: values, ...}}`` for every JSON topic but the 3D scene
-    (or the ``topics`` named), fields by dotted path (``tire_load_n``, ``in_contact`` as 0/1,
+    ``{topic: {"log_time_s": t, field: values, ...}}`` for every topic but the 3D scene (JSON
+    or CDR alike; or the ``topics`` named), fields by dotted path (``tire_load_n``, ``in_contact`` as 0/1,
     ``transforms.0.translation.z``); a field missing from a message is NaN.
     """
     out = _native.read_mcap(

@@ -11,6 +11,7 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict, PyList};
 use ridesim_model::ModelOptions;
+use ridesim_record::{SignalEncoding, decode_message};
 use ridesim_road::{AnalysisOptions, CoherenceModel, Iso8608Class, analyze, generate};
 use ridesim_sim::spectra::PsdCollector;
 use ridesim_sim::study::{Study, StudyCase, StudyOptions, StudyRoad, metrics};
@@ -240,7 +241,7 @@ fn road<'py>(
     road=None, length_m=None, duration_s=None, seed=None, model="paper", integrator="newmark",
     dt_s=0.001, contact="unilateral", settle_s=ridesim_solver::DEFAULT_SETTLING_S,
     spectral=true, series=true, record_rate_hz=None, mcap=None, overwrite=false, psd=false,
-    psd_segment_s=ridesim_sim::spectra::DEFAULT_PSD_SEGMENT_S))]
+    psd_segment_s=ridesim_sim::spectra::DEFAULT_PSD_SEGMENT_S, mcap_encoding="cdr"))]
 #[allow(clippy::too_many_arguments)]
 fn drive<'py>(
     py: Python<'py>,
@@ -265,7 +266,17 @@ fn drive<'py>(
     overwrite: bool,
     psd: bool,
     psd_segment_s: f64,
+    mcap_encoding: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
+    let signal_encoding = match mcap_encoding {
+        "cdr" => SignalEncoding::Cdr,
+        "json" => SignalEncoding::Json,
+        other => {
+            return Err(err(format!(
+                "mcap_encoding {other:?} is not one of \"cdr\", \"json\""
+            )));
+        }
+    };
     let case = select_cases(
         &scenario.into_iter().collect::<Vec<_>>(),
         vehicle.as_deref(),
@@ -314,6 +325,7 @@ fn drive<'py>(
                         scene_rate_hz: None,
                         overwrite,
                         max_bytes: None,
+                        signal_encoding,
                     };
                     McapRecording::start(&options, &drive, &profile, None)
                 })
@@ -570,8 +582,8 @@ fn leaf_values(v: &Value, values: &mut Vec<f64>, shape: &mut u64) {
     }
 }
 
-/// The signals of a ridesim MCAP file as columns: per topic (all JSON topics but the 3D
-/// scene by default, or those named), `log_time_s` (from the first message of the file) and
+/// The signals of a ridesim MCAP file as columns: per topic (all JSON and CDR topics but the
+/// 3D scene by default, or those named), `log_time_s` (from the first message of the file) and
 /// every numeric or boolean field by its dotted path; a field missing from a message is NaN.
 #[pyfunction]
 #[pyo3(signature = (path, *, topics=None))]
@@ -599,13 +611,14 @@ fn read_mcap<'py>(
                 Some(list) => list.iter().any(|t| t == topic),
                 None => topic != "/scene",
             };
-            if !wanted || m.channel.message_encoding != "json" {
+            let encoding = m.channel.message_encoding.as_str();
+            if !wanted || !matches!(encoding, "json" | "cdr") {
                 continue;
             }
             let t0 = *t0.get_or_insert(m.log_time);
-            let json: Value = serde_json::from_slice(&m.data).map_err(|e| {
-                format!("{}: a message on {topic} is not JSON: {e}", path.display())
-            })?;
+            let schema = m.channel.schema.as_ref().map_or("", |s| s.name.as_str());
+            let json: Value = decode_message(schema, encoding, &m.data)
+                .map_err(|e| format!("{}: a message on {topic}: {e}", path.display()))?;
             values.clear();
             let mut shape = 0xcbf2_9ce4_8422_2325_u64;
             leaf_values(&json, &mut values, &mut shape);
@@ -636,7 +649,7 @@ fn read_mcap<'py>(
             && let Some(missing) = list.iter().find(|t| !by_topic.contains_key(*t))
         {
             return Err(format!(
-                "topic {missing} has no JSON messages in {} (topics: {})",
+                "topic {missing} has no JSON or CDR messages in {} (topics: {})",
                 path.display(),
                 by_topic.keys().cloned().collect::<Vec<_>>().join(", ")
             ));

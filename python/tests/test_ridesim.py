@@ -161,6 +161,22 @@ def test_read_mcap_gives_the_recorded_signals(tmp_path):
         ridesim.read_mcap(path, topics=["/nope"])
 
 
+def test_read_mcap_reads_cdr_and_json_recordings_alike(tmp_path):
+    # The signals in CDR (the default) and in JSON: the same fields, bit for bit.
+    runs = {}
+    for enc in ("cdr", "json"):
+        path = tmp_path / f"{enc}.mcap"
+        ridesim.drive(road_class="D", speed_kmh=60, length_m=150, mcap=path, series=False,
+                      spectral=False, mcap_encoding=enc)
+        runs[enc] = ridesim.read_mcap(path)
+    cdr, json_ = runs["cdr"], runs["json"]
+    assert set(cdr) == set(json_) and "/wheel/rr" in cdr
+    for topic in ("/body", "/wheel/fl", "/wheel/rr"):
+        assert set(cdr[topic]) == set(json_[topic]), topic
+        for field, values in cdr[topic].items():
+            assert np.array_equal(values, json_[topic][field]), (topic, field)
+
+
 @pytest.mark.parametrize("kwargs, needle", [
     (dict(road_class="Q"), "unknown ISO 8608 road class `Q`"),
     (dict(speed_kmh=-3), "speed_kmh must be > 0 km/h, got -3 km/h"),
@@ -169,6 +185,7 @@ def test_read_mcap_gives_the_recorded_signals(tmp_path):
     (dict(model="nope"), "nope"),
     (dict(scenario=13), "13"),
     (dict(record_rate_hz=-1.0), "record_rate_hz"),
+    (dict(mcap_encoding="xml"), 'mcap_encoding "xml" is not one of "cdr", "json"'),
 ])
 def test_bad_input_raises_the_one_line_error(kwargs, needle):
     with pytest.raises(ridesim.RidesimError) as e:

@@ -8,12 +8,15 @@ For each file given:
 - checks header (library set, empty profile), summary (statistics, chunk indexes, channels and
   schemas), schema names and encodings, log times (> 0, non-decreasing, publish = log time);
 - validates every message: Foxglove topics against the official JSON Schemas exported from npm
-  `@foxglove/schemas` (--foxglove-schemas DIR, one NAME.json per schema), our own topics against
-  the schema embedded in the file; JSON timestamps equal log times; no null / non-finite number;
+  `@foxglove/schemas` (--foxglove-schemas DIR, one NAME.json per schema), our own JSON topics
+  against the schema embedded in the file; our CDR topics (ros2msg schemas) decoded by PyPI
+  `mcap-ros2-support` from the schema text in the file, then validated against the JSON Schema of
+  the same topic (--ridesim-schemas DIR: the same field names, types and required fields in
+  both encodings); timestamps equal log times; no null / non-finite number;
 - checks the /tf frame tree is connected from `world` and every /scene frame is in it, and each
   transform exists at or before the entity timestamp.
 
-Usage: validate.py --foxglove-schemas DIR FILE.mcap...
+Usage: validate.py --foxglove-schemas DIR --ridesim-schemas DIR FILE.mcap...
 """
 
 import argparse
@@ -26,6 +29,7 @@ import zlib
 
 import jsonschema
 from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
 from mcap.stream_reader import StreamReader
 from mcap.records import Attachment, DataEnd, Footer
 
@@ -38,6 +42,22 @@ EXPECTED = {
     "/wheel/rl": "ridesim.Wheel",
     "/wheel/rr": "ridesim.Wheel",
 }
+# The CDR schemas a signal topic may have instead, by its JSON Schema's name.
+CDR_SCHEMAS = {
+    "ridesim.Body": {"ridesim_msgs/msg/Body"},
+    "ridesim.Wheel": {"ridesim_msgs/msg/Wheel", "ridesim_msgs/msg/WheelWithElements"},
+}
+
+
+def ros_to_dict(v):
+    """A message decoded by mcap-ros2-support as plain dicts; builtin_interfaces/Time as the
+    JSON encoding's {sec, nsec}."""
+    if hasattr(v, "__slots__"):
+        d = {k: ros_to_dict(getattr(v, k)) for k in v.__slots__}
+        if set(d) == {"sec", "nanosec"}:
+            return {"sec": d["sec"], "nsec": d["nanosec"]}
+        return d
+    return v
 
 
 def fail(msg):
@@ -121,7 +141,7 @@ def check_crcs(path):
     return n_att
 
 
-def validate(path, fox_schemas):
+def validate(path, fox_schemas, ridesim_schemas):
     n_att = check_crcs(path)
     with open(path, "rb") as f:
         r = make_reader(f, validate_crcs=True)
@@ -136,8 +156,16 @@ def validate(path, fox_schemas):
         topics = {c.topic: c for c in s.channels.values()}
         assert set(topics) == set(EXPECTED), f"topics {sorted(topics)}"
         validators = {}
+        cdr = {}
+        ros2 = DecoderFactory()
         for topic, ch in topics.items():
             sch = s.schemas[ch.schema_id]
+            if ch.message_encoding == "cdr":
+                assert sch.encoding == "ros2msg", topic
+                assert sch.name in CDR_SCHEMAS.get(EXPECTED[topic], ()), f"{topic}: schema {sch.name}"
+                cdr[ch.id] = ros2.decoder_for("cdr", sch)
+                validators[ch.id] = jsonschema.Draft7Validator(ridesim_schemas[EXPECTED[topic]])
+                continue
             assert ch.message_encoding == "json", topic
             assert sch.encoding == "jsonschema", topic
             assert sch.name == EXPECTED[topic], f"{topic}: schema {sch.name}"
@@ -163,7 +191,12 @@ def validate(path, fox_schemas):
             assert msg.publish_time == msg.log_time, "publish time != log time"
             last = msg.log_time
             counts[channel.id] = counts.get(channel.id, 0) + 1
-            obj = json.loads(msg.data, parse_constant=lambda c: fail(f"non-JSON constant {c}"))
+            if channel.id in cdr:
+                obj = ros_to_dict(cdr[channel.id](msg.data))
+                if schema.name.endswith("WithElements"):
+                    assert "damper_force_n" in obj, f"{channel.topic}: no element forces"
+            else:
+                obj = json.loads(msg.data, parse_constant=lambda c: fail(f"non-JSON constant {c}"))
             walk_numbers(obj)
             errors = sorted(validators[channel.id].iter_errors(obj), key=str)
             if errors:
@@ -200,22 +233,28 @@ def validate(path, fox_schemas):
         atts = {a.name for a in r.iter_attachments()}
         assert {"vehicle.json", "road.json"} <= atts, atts
     by_topic = {s.channels[c].topic: n for c, n in counts.items()}
+    encodings = sorted({ch.message_encoding for ch in s.channels.values()})
     print(f"python mcap: {path}: OK, {sum(counts.values())} messages {by_topic}, "
-          f"{len(s.chunk_indexes)} chunks, {n_att} attachments, all CRCs and schemas valid")
+          f"encodings {encodings}, {len(s.chunk_indexes)} chunks, {n_att} attachments, "
+          f"all CRCs and schemas valid")
 
 
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--foxglove-schemas", required=True)
+    ap.add_argument("--ridesim-schemas", required=True)
     ap.add_argument("files", nargs="+")
     a = ap.parse_args()
     fox = {}
     for name in ("FrameTransforms", "SceneUpdate"):
         fox["foxglove." + name] = json.load(open(f"{a.foxglove_schemas}/{name}.json"))
+    own = {}
+    for name in ("ridesim.Body", "ridesim.Wheel"):
+        own[name] = json.load(open(f"{a.ridesim_schemas}/{name}.json"))
     bad = 0
     for p in a.files:
         try:
-            validate(p, fox)
+            validate(p, fox, own)
         except Exception as e:  # noqa: BLE001 - report any reader error as a failure
             print(f"python mcap: {p}: FAILED: {e}", file=sys.stderr)
             bad += 1

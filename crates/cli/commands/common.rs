@@ -319,12 +319,26 @@ pub struct RecordArgs {
     /// stops the wait) [default: start at once].
     #[arg(long, requires = "live")]
     pub live_wait: bool,
+    /// Encoding of the MCAP signal topics /body and /wheel/*: `cdr` (ROS 2 CDR, compact and
+    /// fast; Foxglove, Lichtblick, PlotJuggler and the ROS 2 tools decode it) or `json` (text)
+    /// [default: cdr]. /tf and /scene are JSON either way; --live always sends JSON.
+    #[arg(long, value_name = "ENCODING", value_enum, requires = "mcap")]
+    pub mcap_encoding: Option<McapEncoding>,
     /// Overwrite an existing MCAP or time-series file.
     #[arg(long)]
     pub force: bool,
     /// Fail once the MCAP file would exceed this many bytes (tests simulate a full disk with it).
     #[arg(long, value_name = "BYTES", hide = true, allow_negative_numbers = true)]
     pub mcap_max_bytes: Option<u64>,
+}
+
+/// `--mcap-encoding`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum McapEncoding {
+    /// ROS 2 CDR (`ros2msg` schemas ridesim_msgs/msg/*).
+    Cdr,
+    /// JSON (JSON Schemas ridesim.Body, ridesim.Wheel).
+    Json,
 }
 
 impl RecordArgs {
@@ -389,6 +403,10 @@ impl RecordArgs {
             scene_rate_hz: self.scene_rate_hz,
             overwrite: self.force,
             max_bytes: self.mcap_max_bytes,
+            signal_encoding: match self.mcap_encoding {
+                Some(McapEncoding::Json) => ridesim_record::SignalEncoding::Json,
+                Some(McapEncoding::Cdr) | None => ridesim_record::SignalEncoding::Cdr,
+            },
         })
     }
 }

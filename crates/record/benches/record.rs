@@ -1,6 +1,6 @@
 //! Recording throughput: messages/s and MB/s of a synthetic 1 kHz drive written to memory
 //! (signals at every step, as `ridesim drive --mcap --record-rate-hz full` does; 3D topics at
-//! about 60 Hz).
+//! about 60 Hz), signals in CDR (the default) and in JSON.
 //!
 //! `cargo bench -p ridesim-record --bench record` prints each variant's best of 10 runs
 //! (`RIDESIM_BENCH_BEST_OF=N`; on a shared machine the fastest run is the least disturbed one),
@@ -87,26 +87,30 @@ fn record(options: &RecorderOptions) -> (u64, usize) {
 }
 
 fn bench(c: &mut Criterion) {
+    let json = || RecorderOptions::new().signal_encoding(SignalEncoding::Json);
     let variants = [
-        // The default: zstd level 1 with two workers.
+        // The default: signals in CDR, zstd level 1 with two workers.
         ("zstd1", RecorderOptions::new()),
-        // The recorder before the background writer: everything on the caller's thread,
-        // single-threaded zstd, 1 MiB chunks.
+        // The default before CDR (2026-12-15): signals in JSON.
+        ("json_zstd1", json()),
+        // The default before that: JSON, one zstd worker.
+        ("json_zstd1_w1", json().compression_threads(1)),
+        // The recorder before the background writer: JSON, everything on the caller's
+        // thread, single-threaded zstd, 1 MiB chunks.
         (
-            "zstd1_inline_1mib",
-            RecorderOptions::new()
+            "json_zstd1_inline_1mib",
+            json()
                 .background_writer(false)
                 .compression_threads(0)
                 .chunk_size_bytes(1 << 20),
         ),
-        // The default before 2026-12-15: one zstd worker.
-        ("zstd1_w1", RecorderOptions::new().compression_threads(1)),
         ("zstd3", RecorderOptions::new().compression_level(3)),
         ("lz4", RecorderOptions::new().compression(Compression::Lz4)),
         (
             "none",
             RecorderOptions::new().compression(Compression::None),
         ),
+        ("json_none", json().compression(Compression::None)),
     ];
     let mut messages = 0;
     for (name, opts) in &variants {

@@ -33,9 +33,9 @@ pub const CHECKS: [&str; 8] = [
     "CRCs: chunks, data section, summary section, attachments",
     "indexed: chunk indexes match the chunks, message indexes cover every message, schemas and channels in the summary",
     "statistics match the messages",
-    "schema names and encodings (json + jsonschema, foxglove.* / ridesim.*)",
+    "schema names and encodings (json + jsonschema: foxglove.* / ridesim.*; cdr + ros2msg: ridesim_msgs/msg/*, the shipped text)",
     "log times above 0, non-decreasing, publish time = log time",
-    "JSON timestamps equal log times, no null (non-finite) values",
+    "message timestamps equal log times, no null (non-finite) values, CDR layouts",
     "frame tree connected from `world`",
 ];
 
@@ -794,17 +794,21 @@ impl State {
         ch.count += 1;
         ch.first_ns = ch.first_ns.min(h.log_time);
         ch.last_ns = ch.last_ns.max(h.log_time);
-        if ch.message_encoding != "json" {
-            return;
-        }
+        let schema = self.schemas.get(&ch.schema_id).map(|s| s.name.as_str());
+        let decoded = match (ch.message_encoding.as_str(), schema) {
+            ("json", _) => serde_json::from_slice(data).map_err(|e| format!("not valid JSON: {e}")),
+            (crate::cdr::CDR_MESSAGE_ENCODING, Some(name))
+                if crate::cdr::CDR_SCHEMAS.iter().any(|(n, _)| *n == name) =>
+            {
+                crate::cdr::decode_cdr(name, data)
+            }
+            _ => return,
+        };
         let topic = &ch.topic;
-        let v: Value = match serde_json::from_slice(data) {
+        let v: Value = match decoded {
             Ok(v) => v,
             Err(e) => {
-                r.error(format!(
-                    "{topic}: message at {} ns is not valid JSON: {e}",
-                    h.log_time
-                ));
+                r.error(format!("{topic}: message at {} ns: {e}", h.log_time));
                 return;
             }
         };
@@ -820,7 +824,7 @@ impl State {
             if t != Some(h.log_time) {
                 if self.timestamp_mismatches == 0 {
                     r.error(format!(
-                        "{topic}: JSON timestamp {t:?} ns differs from the log time {} ns",
+                        "{topic}: message timestamp {t:?} ns differs from the log time {} ns",
                         h.log_time
                     ));
                 }
@@ -1152,9 +1156,24 @@ impl State {
         };
         match record {
             Record::Header(h) => self.header = Some(h),
-            Record::Schema { header, .. } => {
+            Record::Schema { header, data } => {
                 if header.id == 0 {
                     r.error("schema with id 0 (reserved)".into());
+                }
+                // Once per schema (its summary copy is compared with the first by name and
+                // encoding below).
+                if !self.schemas.contains_key(&header.id)
+                    && header.encoding == crate::cdr::ROS2_SCHEMA_ENCODING
+                    && let Some((_, text)) = crate::cdr::CDR_SCHEMAS
+                        .iter()
+                        .find(|(n, _)| *n == header.name)
+                    && data.as_ref() != text.as_bytes()
+                {
+                    r.error(format!(
+                        "schema {:?} (id {}) differs from ridesim's definition: its CDR layout \
+                         is not the one ridesim writes",
+                        header.name, header.id
+                    ));
                 }
                 let e = self.schemas.entry(header.id).or_insert_with(|| SchemaInfo {
                     name: header.name.clone(),
@@ -1292,11 +1311,21 @@ impl State {
                     _ => {}
                 }
             }
-            if let (Some(expected), Some(s)) = (expected_schema(&c.topic), schema)
-                && s.name != expected
+            if c.message_encoding == crate::cdr::CDR_MESSAGE_ENCODING {
+                match schema {
+                    Some(s) if s.encoding != crate::cdr::ROS2_SCHEMA_ENCODING => r.error(format!(
+                        "{}: CDR channel with schema encoding {:?} (expected ros2msg)",
+                        c.topic, s.encoding
+                    )),
+                    None => r.error(format!("{}: CDR channel without a schema", c.topic)),
+                    _ => {}
+                }
+            }
+            if let (Some(expected), Some(s)) = (expected_schemas(&c.topic), schema)
+                && !expected.contains(&s.name.as_str())
             {
                 r.error(format!(
-                    "{}: schema {:?}, expected {expected:?}",
+                    "{}: schema {:?}, expected one of {expected:?}",
                     c.topic, s.name
                 ));
             }
@@ -1384,13 +1413,13 @@ impl State {
     fn values(&self, r: &mut FileCheck) {
         if self.nulls > 0 {
             r.error(format!(
-                "{} null (non-finite) values in JSON messages",
+                "{} null (non-finite) values in messages",
                 self.nulls
             ));
         }
         if self.timestamp_mismatches > 1 {
             r.error(format!(
-                "{} JSON timestamps differ from their log times",
+                "{} message timestamps differ from their log times",
                 self.timestamp_mismatches
             ));
         }
@@ -1472,12 +1501,21 @@ impl State {
     }
 }
 
-/// Expected schema of each ridesim topic.
-fn expected_schema(topic: &str) -> Option<&'static str> {
-    crate::schemas::TOPICS
-        .iter()
-        .find(|(t, _)| *t == topic)
-        .map(|(_, s)| *s)
+/// The schemas a ridesim topic may have: its JSON Schema, and for the signal topics their CDR
+/// schemas.
+fn expected_schemas(topic: &str) -> Option<&'static [&'static str]> {
+    use crate::cdr::{CDR_BODY_SCHEMA, CDR_WHEEL_ELEMENTS_SCHEMA, CDR_WHEEL_SCHEMA};
+    const TF: &[&str] = &["foxglove.FrameTransforms"];
+    const SCENE: &[&str] = &["foxglove.SceneUpdate"];
+    const BODY: &[&str] = &["ridesim.Body", CDR_BODY_SCHEMA];
+    const WHEEL: &[&str] = &["ridesim.Wheel", CDR_WHEEL_SCHEMA, CDR_WHEEL_ELEMENTS_SCHEMA];
+    let (_, json) = crate::schemas::TOPICS.iter().find(|(t, _)| *t == topic)?;
+    Some(match *json {
+        "foxglove.FrameTransforms" => TF,
+        "foxglove.SceneUpdate" => SCENE,
+        "ridesim.Body" => BODY,
+        _ => WHEEL,
+    })
 }
 
 /// Counts `null`s (what a NaN or ±Inf becomes in JSON) anywhere in a value.

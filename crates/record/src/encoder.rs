@@ -3,6 +3,7 @@
 //! each topic's message (`/tf`, `/scene` when the road window moves, `/body`, `/wheel/*`), and
 //! checks log times and finite values once for every sink.
 
+use crate::cdr::{self, SignalEncoding};
 use crate::error::{RecordError, RecordResult};
 use crate::frames::{
     BODY_FRAME, BodyFrame, PoseFrame, RoadSurface, Transform, VehicleGeometry, WORLD_FRAME,
@@ -81,10 +82,13 @@ pub struct MessageEncoder {
     scene_cell: Option<i64>,
     buf: Vec<u8>,
     last_log_time_ns: u64,
+    signal_encoding: SignalEncoding,
+    suspension_forces: bool,
 }
 
 impl MessageEncoder {
-    /// An encoder for a car of `geometry` over `road`.
+    /// An encoder for a car of `geometry` over `road`, every topic in JSON (what the live view
+    /// sends; the recorder picks its signal encoding with [`MessageEncoder::signal_encoding`]).
     ///
     /// # Errors
     /// Invalid geometry or road.
@@ -97,7 +101,20 @@ impl MessageEncoder {
             scene_cell: None,
             buf: Vec::with_capacity(64 * 1024),
             last_log_time_ns: 0,
+            signal_encoding: SignalEncoding::Json,
+            suspension_forces: false,
         })
+    }
+
+    /// Encodes `/body` and `/wheel/*` with `encoding`. With [`SignalEncoding::Cdr`] the wheel
+    /// layout is fixed for the whole drive: `suspension_forces` says whether every wheel frame
+    /// carries the suspension elements' forces (`ridesim_msgs/msg/WheelWithElements`) or none
+    /// does (`ridesim_msgs/msg/Wheel`); a frame that differs is refused. JSON writes the forces
+    /// of the frames that have them.
+    pub fn signal_encoding(mut self, encoding: SignalEncoding, suspension_forces: bool) -> Self {
+        self.signal_encoding = encoding;
+        self.suspension_forces = suspension_forces;
+        self
     }
 
     fn check_time(&mut self, log_time_ns: u64) -> RecordResult<()> {
@@ -129,10 +146,20 @@ impl MessageEncoder {
         emit: &mut dyn FnMut(Topic, &[u8]) -> RecordResult<()>,
     ) -> RecordResult<()> {
         self.check_time(log_time_ns)?;
-        encode_body(&mut self.buf, log_time_ns, body)?;
+        let t = log_time_ns;
+        match self.signal_encoding {
+            SignalEncoding::Json => encode_body(&mut self.buf, t, body)?,
+            SignalEncoding::Cdr => cdr::encode_body(&mut self.buf, TOPIC_BODY, t, body)?,
+        }
         emit(Topic::Body, &self.buf)?;
         for w in Wheel::ALL {
-            encode_wheel(&mut self.buf, wheel_topic(w), log_time_ns, &wheels[w])?;
+            let (topic, frame) = (wheel_topic(w), &wheels[w]);
+            match self.signal_encoding {
+                SignalEncoding::Json => encode_wheel(&mut self.buf, topic, t, frame)?,
+                SignalEncoding::Cdr => {
+                    cdr::encode_wheel(&mut self.buf, topic, t, frame, self.suspension_forces)?
+                }
+            }
             emit(Topic::Wheel(w), &self.buf)?;
         }
         Ok(())

@@ -2,26 +2,30 @@
 //!
 //! Records a ridesim drive as an [MCAP](https://mcap.dev) file that Foxglove opens natively:
 //! chunked, zstd-compressed and indexed (message and chunk indexes, schemas, channels and
-//! statistics in the summary), JSON messages with `jsonschema` schemas, the `library` header set
-//! and an empty profile.
+//! statistics in the summary), the `library` header set and an empty profile. The 3D topics are
+//! JSON with Foxglove's `jsonschema` schemas; the signal topics are ROS 2 CDR with `ros2msg`
+//! schemas by default ([`SignalEncoding`]; JSON on request), which Foxglove decodes natively.
 //!
 //! Topics (a contract; `docs/foxglove.md` lists every field and unit):
 //! - `/tf` (`foxglove.FrameTransforms`): `world → body → wheel_fl, wheel_fr, wheel_rl, wheel_rr`;
 //! - `/scene` (`foxglove.SceneUpdate`): the body box, four wheel cylinders and the road under
 //!   both tracks;
-//! - `/body` (`ridesim.Body`) and `/wheel/{fl,fr,rl,rr}` (`ridesim.Wheel`): the signals.
+//! - `/body` (`ridesim_msgs/msg/Body`, or `ridesim.Body` in JSON) and `/wheel/{fl,fr,rl,rr}`
+//!   (`ridesim_msgs/msg/Wheel` or `…/WheelWithElements`, or `ridesim.Wheel` in JSON): the
+//!   signals. [`decode_message`] reads either encoding back as the JSON object.
 //!
 //! Guarantees: every number is finite (a NaN or ±Inf is refused with
 //! [`RecordError::NonFinite`]); log times are integer nanoseconds, start above zero
-//! ([`BASE_TIME_NS`] = simulation time 0) and never decrease; each JSON `timestamp` equals its
-//! message's log time; the bytes depend only on the inputs (no wall clock; zstd with a fixed
+//! ([`BASE_TIME_NS`] = simulation time 0) and never decrease; each message's `timestamp` equals
+//! its log time; the bytes depend only on the inputs (no wall clock; zstd with a fixed
 //! count of worker threads, whose output does not depend on the count; the background writer
 //! thread keeps every record's order).
 //! [`FileRecorder`] writes to a temporary name and renames on [`FileRecorder::finish`], so the
 //! target path never holds a truncated file.
 //!
 //! [`check_file`] checks an MCAP file like a small `mcap doctor` (magic, CRCs, indexes,
-//! statistics, schemas, log times, JSON timestamps, finite values, the `/tf` frame tree) and
+//! statistics, schemas, log times, message timestamps, finite values, CDR layouts, the `/tf`
+//! frame tree) and
 //! returns a [`FileCheck`]: channels, counts, time range, metadata, attachments and the findings.
 //! `ridesim inspect` renders it.
 //!
@@ -62,6 +66,7 @@
 
 #![deny(missing_docs)]
 
+mod cdr;
 mod check;
 mod encoder;
 mod error;
@@ -76,6 +81,11 @@ mod schemas;
 #[doc = include_str!("../README.md")]
 struct ReadmeDoctests;
 
+pub use cdr::{
+    CDR_BODY_BYTES, CDR_BODY_SCHEMA, CDR_MESSAGE_ENCODING, CDR_SCHEMAS, CDR_WHEEL_ELEMENTS_SCHEMA,
+    CDR_WHEEL_SCHEMA, ROS2_SCHEMA_ENCODING, SignalEncoding, cdr_wheel_bytes, decode_cdr,
+    decode_message,
+};
 pub use check::{
     AttachmentInfo, CHECKS, ChannelSummary, FileCheck, FrameEdge, HeaderInfo, MetadataInfo,
     TimeRange, check_bytes, check_file, check_reader,

@@ -1,6 +1,10 @@
 //! The MCAP recorder: [`Recorder`] over any `Write + Seek`, and [`FileRecorder`], which writes to
 //! a temporary file next to the target and renames it into place only once the file is complete.
 
+use crate::cdr::{
+    CDR_BODY_SCHEMA, CDR_MESSAGE_ENCODING, CDR_SCHEMAS, CDR_WHEEL_ELEMENTS_SCHEMA,
+    CDR_WHEEL_SCHEMA, ROS2_SCHEMA_ENCODING, SignalEncoding,
+};
 use crate::encoder::{MessageEncoder, Topic};
 use crate::error::{RecordError, RecordResult};
 use crate::frames::{BodyFrame, PoseFrame, RoadSurface, VehicleGeometry, WheelFrame};
@@ -51,6 +55,8 @@ pub struct RecorderOptions {
     compression_threads: u32,
     background_writer: bool,
     byte_limit: Option<u64>,
+    signal_encoding: SignalEncoding,
+    suspension_forces: bool,
 }
 
 impl Default for RecorderOptions {
@@ -62,15 +68,32 @@ impl Default for RecorderOptions {
             compression_threads: 2,
             background_writer: true,
             byte_limit: None,
+            signal_encoding: SignalEncoding::Cdr,
+            suspension_forces: false,
         }
     }
 }
 
 impl RecorderOptions {
-    /// zstd level 1 with two zstd workers, 4 MiB chunks, a background writer thread, no size
-    /// limit.
+    /// Signals in CDR without suspension-element forces, zstd level 1 with two zstd workers,
+    /// 4 MiB chunks, a background writer thread, no size limit.
     pub fn new() -> Self {
         Self::default()
+    }
+
+    /// Encoding of `/body` and `/wheel/*` (default [`SignalEncoding::Cdr`]).
+    pub fn signal_encoding(mut self, encoding: SignalEncoding) -> Self {
+        self.signal_encoding = encoding;
+        self
+    }
+
+    /// Whether every wheel frame carries the suspension elements' forces (a vehicle with
+    /// nonlinear elements; default false). In CDR this picks the wheel schema
+    /// (`ridesim_msgs/msg/WheelWithElements` or `ridesim_msgs/msg/Wheel`) and a frame that
+    /// differs is refused; JSON writes whatever each frame has.
+    pub fn suspension_forces(mut self, on: bool) -> Self {
+        self.suspension_forces = on;
+        self
     }
 
     /// Chunk compression (default zstd).
@@ -79,8 +102,9 @@ impl RecorderOptions {
         self
     }
 
-    /// zstd level (default 1: on ridesim's JSON both faster and ~10 % smaller than zstd's own
-    /// default 3; 0 = the codec default, 19 = smallest); ignored for lz4.
+    /// zstd level (default 1: on ridesim's messages about twice as fast as zstd's own default
+    /// 3, and 1 % larger with CDR signals, ~10 % smaller with JSON; 0 = the codec default,
+    /// 19 = smallest); ignored for lz4.
     pub fn compression_level(mut self, level: u32) -> Self {
         self.compression_level = level;
         self
@@ -141,11 +165,12 @@ pub struct RecordStats {
 }
 
 /// Writes one drive as an MCAP file: chunked (zstd), indexed, with schemas, channels and
-/// statistics repeated in the summary. Messages are JSON encoded into one reused buffer.
+/// statistics repeated in the summary. Messages are encoded (signals in CDR by default, the
+/// 3D topics in JSON) into one reused buffer.
 ///
 /// By default ([`RecorderOptions::background_writer`]) the `mcap` writer (records, indexes,
 /// CRCs and zstd, about two thirds of the cost of a message) runs on a writer thread of its own:
-/// the caller's thread encodes the JSON into a batch of about 64 KiB, hands the batch over a
+/// the caller's thread encodes the messages into a batch of about 64 KiB, hands the batch over a
 /// bounded channel (at most [`BATCHES_IN_FLIGHT`] batches queued, so memory stays bounded) and
 /// goes on with the next step, while the writer thread writes the previous batch. Messages,
 /// metadata and attachments keep their order, so the bytes are exactly those of the inline
@@ -365,7 +390,8 @@ impl<W: Write + Seek + Send + 'static> Recorder<W> {
         geometry: VehicleGeometry,
         road: RoadSurface,
     ) -> RecordResult<Self> {
-        let encoder = MessageEncoder::new(geometry, road)?;
+        let encoder = MessageEncoder::new(geometry, road)?
+            .signal_encoding(options.signal_encoding, options.suspension_forces);
         let compression = match options.compression {
             Compression::Zstd => Some(mcap::Compression::Zstd),
             Compression::Lz4 => Some(mcap::Compression::Lz4),
@@ -381,18 +407,47 @@ impl<W: Write + Seek + Send + 'static> Recorder<W> {
             .profile("")
             .library(LIBRARY)
             .create(w)?;
-        let mut schema_ids = BTreeMap::new();
-        for (name, data) in SCHEMAS {
-            let id = writer.add_schema(name, SCHEMA_ENCODING, data.as_bytes())?;
-            schema_ids.insert(name, id);
-        }
-        let none = BTreeMap::new();
-        let mut channel = |topic: &str, schema: &str| -> RecordResult<u16> {
-            Ok(writer.add_channel(schema_ids[schema], topic, MESSAGE_ENCODING, &none)?)
+        // Each topic's (schema name, schema encoding, schema text, message encoding); each
+        // schema is written once, before its first channel.
+        let wheel_cdr = if options.suspension_forces {
+            CDR_WHEEL_ELEMENTS_SCHEMA
+        } else {
+            CDR_WHEEL_SCHEMA
         };
+        let json = |name: &'static str| {
+            let text = SCHEMAS.iter().find(|(n, _)| *n == name).map(|(_, t)| *t);
+            (name, SCHEMA_ENCODING, text, MESSAGE_ENCODING)
+        };
+        let ros2 = |name: &'static str| {
+            let text = CDR_SCHEMAS
+                .iter()
+                .find(|(n, _)| *n == name)
+                .map(|(_, t)| *t);
+            (name, ROS2_SCHEMA_ENCODING, text, CDR_MESSAGE_ENCODING)
+        };
+        let mut schema_ids: BTreeMap<&str, u16> = BTreeMap::new();
+        let none = BTreeMap::new();
         let mut channels = [0u16; 7];
         for topic in Topic::ALL {
-            channels[topic.index()] = channel(topic.name(), topic.schema_name())?;
+            let (name, schema_encoding, text, message_encoding) =
+                match (topic, options.signal_encoding) {
+                    (Topic::Tf | Topic::Scene, _) | (_, SignalEncoding::Json) => {
+                        json(topic.schema_name())
+                    }
+                    (Topic::Body, SignalEncoding::Cdr) => ros2(CDR_BODY_SCHEMA),
+                    (Topic::Wheel(_), SignalEncoding::Cdr) => ros2(wheel_cdr),
+                };
+            let text = text.expect("every topic's schema is embedded");
+            let id = match schema_ids.get(name) {
+                Some(id) => *id,
+                None => {
+                    let id = writer.add_schema(name, schema_encoding, text.as_bytes())?;
+                    schema_ids.insert(name, id);
+                    id
+                }
+            };
+            channels[topic.index()] =
+                writer.add_channel(id, topic.name(), message_encoding, &none)?;
         }
         let sink = if options.background_writer {
             let (commands, queue) = mpsc::sync_channel(BATCHES_IN_FLIGHT);

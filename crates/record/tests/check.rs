@@ -107,17 +107,47 @@ fn own_recording_passes_with_zero_findings() {
     assert_eq!(range.end_ns, BASE_TIME_NS + (steps - 1) * 1_000_000);
     assert_eq!(range.duration_ns(), (steps - 1) * 1_000_000);
 
-    // Channels in id order, with the recorder's topics and schemas.
-    let topics: Vec<(&str, &str)> = c
+    // Channels in id order, with the recorder's topics and schemas: /tf and /scene JSON, the
+    // signals CDR (the default).
+    let topics: Vec<(&str, &str, &str)> = c
+        .channels
+        .iter()
+        .map(|ch| {
+            let schema = ch.schema_name.as_deref().unwrap();
+            (ch.topic.as_str(), schema, ch.message_encoding.as_str())
+        })
+        .collect();
+    let want: Vec<(&str, &str, &str)> = TOPICS
+        .iter()
+        .map(|&(topic, json)| match topic {
+            "/tf" | "/scene" => (topic, json, MESSAGE_ENCODING),
+            "/body" => (topic, CDR_BODY_SCHEMA, CDR_MESSAGE_ENCODING),
+            _ => (topic, CDR_WHEEL_SCHEMA, CDR_MESSAGE_ENCODING),
+        })
+        .collect();
+    assert_eq!(topics, want);
+    for ch in &c.channels {
+        assert_eq!(ch.message_count, stats.topic_message_counts[&ch.topic]);
+    }
+    // In JSON every channel has its JSON Schema.
+    let (json, _) = record(
+        steps,
+        &RecorderOptions::new().signal_encoding(SignalEncoding::Json),
+    );
+    let j = check_bytes(&json);
+    assert!(j.errors.is_empty() && j.warnings.is_empty(), "{j:?}");
+    let topics: Vec<(&str, &str)> = j
         .channels
         .iter()
         .map(|ch| (ch.topic.as_str(), ch.schema_name.as_deref().unwrap()))
         .collect();
     assert_eq!(topics, TOPICS);
-    for ch in &c.channels {
-        assert_eq!(ch.message_encoding, MESSAGE_ENCODING);
-        assert_eq!(ch.message_count, stats.topic_message_counts[&ch.topic]);
-    }
+    assert!(
+        j.channels
+            .iter()
+            .all(|ch| ch.message_encoding == MESSAGE_ENCODING)
+    );
+    assert_eq!(j.message_count, c.message_count);
     let fl = c.channel("/wheel/fl").unwrap();
     assert_eq!(fl.time_range, Some(range));
     assert!((fl.rate_hz().unwrap() - 1000.0).abs() < 1e-6);
@@ -330,11 +360,11 @@ fn bad_contents_are_found() {
     let c = check_bytes(&bytes);
     for needle in [
         "publish time 2000000001 ns differs from log time 2000000000 ns (channel 2)",
-        "/raw: JSON timestamp Some(3000000000) ns differs from the log time 2000000000 ns",
+        "/raw: message timestamp Some(3000000000) ns differs from the log time 2000000000 ns",
         "/raw: message at 2000000000 ns has null (non-finite) values",
-        "1 null (non-finite) values in JSON messages",
+        "1 null (non-finite) values in messages",
         "frames not reachable from `world` through /tf: ghost, wheel",
-        "/tf: schema \"ridesim.Wheel\", expected \"foxglove.FrameTransforms\"",
+        "/tf: schema \"ridesim.Wheel\", expected one of [\"foxglove.FrameTransforms\"]",
     ] {
         assert!(
             c.errors.iter().any(|e| e == needle),
@@ -392,6 +422,79 @@ fn bad_contents_file(library: &str) -> Vec<u8> {
     .unwrap();
     w.finish().unwrap();
     w.into_inner().into_inner()
+}
+
+/// CDR messages checked by their layout: a short message, a NaN, a timestamp that is not the
+/// log time, a schema text that is not ridesim's, a CDR channel with a JSON Schema.
+#[test]
+fn bad_cdr_contents_are_found() {
+    let mut w = mcap::WriteOptions::new()
+        .library(LIBRARY)
+        .create(Cursor::new(Vec::new()))
+        .unwrap();
+    let (_, wheel_text) = CDR_SCHEMAS[1];
+    assert_eq!(CDR_SCHEMAS[1].0, CDR_WHEEL_SCHEMA);
+    let wheel = w
+        .add_schema(
+            CDR_WHEEL_SCHEMA,
+            ROS2_SCHEMA_ENCODING,
+            wheel_text.as_bytes(),
+        )
+        .unwrap();
+    let body = w
+        .add_schema(CDR_BODY_SCHEMA, ROS2_SCHEMA_ENCODING, b"float64 heave_m\n")
+        .unwrap();
+    let json_schema = w
+        .add_schema("ridesim.Wheel", SCHEMA_ENCODING, b"{}")
+        .unwrap();
+    let none = BTreeMap::new();
+    let fl = w.add_channel(wheel, "/wheel/fl", "cdr", &none).unwrap();
+    let fr = w
+        .add_channel(json_schema, "/wheel/fr", "cdr", &none)
+        .unwrap();
+    let b = w.add_channel(body, "/body", "cdr", &none).unwrap();
+    let msg = |channel_id, log_time| mcap::records::MessageHeader {
+        channel_id,
+        sequence: 1,
+        log_time,
+        publish_time: log_time,
+    };
+    // A valid 77-byte wheel message at 1 s: header, sec = 1, nanosec = 0, 8 doubles, in_contact.
+    let mut good = vec![0, 1, 0, 0, 1, 0, 0, 0, 0, 0, 0, 0];
+    good.extend([0u8; 64]);
+    good.push(1);
+    assert_eq!(good.len(), cdr_wheel_bytes(false));
+    let t = BASE_TIME_NS;
+    w.write_to_known_channel(&msg(fl, t), &good).unwrap();
+    w.write_to_known_channel(&msg(fl, t), &good[..70]).unwrap();
+    let mut nan = good.clone();
+    nan[20..28].copy_from_slice(&f64::NAN.to_le_bytes());
+    w.write_to_known_channel(&msg(fl, t), &nan).unwrap();
+    w.write_to_known_channel(&msg(fl, t + 5), &good).unwrap();
+    w.write_to_known_channel(&msg(fr, t + 5), &good).unwrap();
+    w.write_to_known_channel(&msg(b, t + 5), &[0, 1, 0, 0])
+        .unwrap();
+    w.finish().unwrap();
+    let c = check_bytes(&w.into_inner().into_inner());
+    for needle in [
+        "/wheel/fl: message at 1000000000 ns: ridesim_msgs/msg/Wheel: CDR message of 70 bytes, the schema's layout has 77",
+        "/wheel/fl: message at 1000000000 ns has null (non-finite) values",
+        "/wheel/fl: message timestamp Some(1000000000) ns differs from the log time 1000000005 ns",
+        "schema \"ridesim_msgs/msg/Body\" (id 2) differs from ridesim's definition: its CDR layout is not the one ridesim writes",
+        "/wheel/fr: CDR channel with schema encoding \"jsonschema\" (expected ros2msg)",
+    ] {
+        assert!(
+            c.errors.iter().any(|e| e == needle),
+            "{needle}: {:?}",
+            c.errors
+        );
+    }
+    // The /body message (4 bytes) is decoded with ridesim's layout, which it does not fit.
+    assert!(has_error(
+        &c,
+        "/body: message at 1000000005 ns: ridesim_msgs/msg/Body: CDR message of 4 bytes"
+    ));
+    assert_eq!(c.errors.len(), 7, "{:?}", c.errors);
 }
 
 #[test]

@@ -143,12 +143,29 @@ fn round_trip_counts_summary_indexes_and_crcs() {
             .values()
             .find(|c| c.topic == topic)
             .unwrap_or_else(|| panic!("channel {topic}"));
-        assert_eq!(ch.message_encoding, "json");
         let sc = ch.schema.as_ref().expect("schema");
-        assert_eq!(sc.name, schema);
-        assert_eq!(sc.encoding, "jsonschema");
-        let v: serde_json::Value = serde_json::from_slice(&sc.data).unwrap();
-        assert_eq!(v["type"], "object");
+        match topic {
+            "/tf" | "/scene" => {
+                assert_eq!(ch.message_encoding, "json");
+                assert_eq!(sc.name, schema);
+                assert_eq!(sc.encoding, "jsonschema");
+                let v: serde_json::Value = serde_json::from_slice(&sc.data).unwrap();
+                assert_eq!(v["type"], "object");
+            }
+            _ => {
+                // The default signal encoding: CDR with the shipped ros2msg text.
+                assert_eq!(ch.message_encoding, "cdr");
+                assert_eq!(sc.encoding, "ros2msg");
+                let want = if topic == "/body" {
+                    CDR_BODY_SCHEMA
+                } else {
+                    CDR_WHEEL_SCHEMA
+                };
+                assert_eq!(sc.name, want);
+                let text = CDR_SCHEMAS.iter().find(|(n, _)| *n == want).unwrap().1;
+                assert_eq!(&sc.data[..], text.as_bytes());
+            }
+        }
     }
 
     // Every message, chunk CRCs on: timestamps = log times, no null, non-decreasing.
@@ -161,9 +178,13 @@ fn round_trip_counts_summary_indexes_and_crcs() {
         assert_eq!(m.publish_time, m.log_time);
         last = m.log_time;
         *counts.entry(m.channel.topic.clone()).or_default() += 1;
-        let text = std::str::from_utf8(&m.data).unwrap();
-        assert!(!text.contains("null"), "{text}");
-        let v: serde_json::Value = serde_json::from_str(text).unwrap();
+        let schema = m.channel.schema.as_ref().unwrap();
+        if m.channel.message_encoding == "json" {
+            let text = std::str::from_utf8(&m.data).unwrap();
+            assert!(!text.contains("null"), "{text}");
+        }
+        let v = decode_message(&schema.name, &m.channel.message_encoding, &m.data).unwrap();
+        assert!(v.as_object().unwrap().values().all(|x| !x.is_null()), "{v}");
         let ts = |t: &serde_json::Value| {
             t["sec"].as_u64().unwrap() * 1_000_000_000 + t["nsec"].as_u64().unwrap()
         };
@@ -454,6 +475,111 @@ fn scene_messages_stay_small_on_long_roads() {
         }
     }
     assert!(max < 150_000, "largest /scene message {max} bytes");
+}
+
+/// Every message of the same drive decodes to the same object from CDR as from JSON (the JSON
+/// path is the one validated against its JSON Schemas by tests/mcap): field names, every
+/// number's bits (JSON's shortest round-trip digits parse back to the same f64), timestamps;
+/// /tf and /scene byte for byte. And CDR writes under a third of the signal bytes (this
+/// drive has many zeros, short in JSON).
+#[test]
+fn cdr_and_json_recordings_decode_to_the_same_messages() {
+    let steps = 600;
+    let (cdr, cdr_stats) = record_with(steps, &RecorderOptions::new());
+    let json_options = RecorderOptions::new().signal_encoding(SignalEncoding::Json);
+    let (json, json_stats) = record_with(steps, &json_options);
+    assert_eq!(
+        cdr_stats.topic_message_counts,
+        json_stats.topic_message_counts
+    );
+    let decode = |bytes: &[u8]| -> Vec<(String, String, serde_json::Value, usize)> {
+        mcap::MessageStream::new(bytes)
+            .unwrap()
+            .map(|m| {
+                let m = m.unwrap();
+                let schema = m.channel.schema.as_ref().unwrap();
+                let v = decode_message(&schema.name, &m.channel.message_encoding, &m.data);
+                let topic = m.channel.topic.clone();
+                (
+                    topic,
+                    m.channel.message_encoding.clone(),
+                    v.unwrap(),
+                    m.data.len(),
+                )
+            })
+            .collect()
+    };
+    let (a, b) = (decode(&cdr), decode(&json));
+    assert_eq!(a.len(), b.len());
+    let (mut signal_cdr, mut signal_json) = (0, 0);
+    for (x, y) in a.iter().zip(&b) {
+        assert_eq!(x.0, y.0);
+        assert_eq!(x.2, y.2, "{}", x.0);
+        if x.0 == "/tf" || x.0 == "/scene" {
+            assert_eq!((x.1.as_str(), x.3), ("json", y.3));
+        } else {
+            assert_eq!((x.1.as_str(), y.1.as_str()), ("cdr", "json"));
+            signal_cdr += x.3;
+            signal_json += y.3;
+        }
+    }
+    assert!(
+        3 * signal_cdr < signal_json,
+        "CDR {signal_cdr} B, JSON {signal_json} B"
+    );
+    assert!(check_bytes(&json).errors.is_empty());
+}
+
+/// With nonlinear suspension elements the wheels' schema carries their forces; a frame
+/// without them (or with them when the recorder was set up without) is refused, naming the
+/// option.
+#[test]
+fn suspension_forces_pick_the_wheel_schema() {
+    let options = RecorderOptions::new().suspension_forces(true);
+    let mut rec = Recorder::new(Cursor::new(Vec::new()), &options, geometry(), road()).unwrap();
+    let forces = SuspensionForces {
+        damper_force_n: -150.0,
+        bump_stop_force_n: 12.5,
+        rebound_stop_force_n: 0.0,
+    };
+    let wheels = Corners::from_fn(|_| WheelFrame {
+        tire_load_n: 3000.0,
+        suspension: Some(forces),
+        ..Default::default()
+    });
+    rec.write_signals(BASE_TIME_NS, &BodyFrame::default(), &wheels)
+        .unwrap();
+    let plain = Corners::from_fn(|_| WheelFrame::default());
+    let e = rec
+        .write_signals(BASE_TIME_NS + 1, &BodyFrame::default(), &plain)
+        .unwrap_err();
+    assert!(e.to_string().contains("has none"), "{e}");
+    let (cursor, _) = rec.finish().unwrap();
+    let bytes = cursor.into_inner();
+    assert!(check_bytes(&bytes).errors.is_empty());
+    let m = mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(Result::unwrap)
+        .find(|m| m.channel.topic == "/wheel/rl")
+        .unwrap();
+    let schema = m.channel.schema.as_ref().unwrap();
+    assert_eq!(schema.name, CDR_WHEEL_ELEMENTS_SCHEMA);
+    assert_eq!(m.data.len(), cdr_wheel_bytes(true));
+    let v = decode_message(&schema.name, "cdr", &m.data).unwrap();
+    assert_eq!(v["bump_stop_force_n"].as_f64(), Some(12.5));
+    assert_eq!(v["damper_force_n"].as_f64(), Some(-150.0));
+
+    let mut rec = Recorder::new(
+        Cursor::new(Vec::new()),
+        &RecorderOptions::new(),
+        geometry(),
+        road(),
+    )
+    .unwrap();
+    let e = rec
+        .write_signals(BASE_TIME_NS, &BodyFrame::default(), &wheels)
+        .unwrap_err();
+    assert!(e.to_string().contains("suspension_forces(true)"), "{e}");
 }
 
 #[test]

@@ -10,7 +10,7 @@ use crate::drive::{Drive, DriveOutcome};
 use crate::error::{SimError, SimResult};
 use ridesim_model::{Corners, Wheel};
 use ridesim_record::{
-    BASE_TIME_NS, BodyFrame, FileRecorder, PoseFrame, RecorderOptions, RoadSurface,
+    BASE_TIME_NS, BodyFrame, FileRecorder, PoseFrame, RecorderOptions, RoadSurface, SignalEncoding,
     SuspensionForces, VehicleGeometry, WheelFrame,
 };
 use ridesim_road::TwoTrackProfile;
@@ -53,6 +53,8 @@ pub struct RecordingOptions {
     pub overwrite: bool,
     /// Fail once the file would exceed this many bytes (tests simulate a full disk with it).
     pub max_bytes: Option<u64>,
+    /// Encoding of `/body` and `/wheel/*` (default CDR; JSON to read them as text).
+    pub signal_encoding: SignalEncoding,
 }
 
 /// Picks steps at a given rate: step 0, then each step where ⌊t · rate⌋ advances.
@@ -329,7 +331,10 @@ impl McapRecording {
         let frames = StepFrames::new(drive, options.record_rate_hz, options.scene_rate_hz)?;
         let (record_rate_hz, scene_rate_hz) = (frames.record_rate_hz, frames.scene_rate_hz);
         let (geometry, road) = scene_inputs(drive, profile);
-        let rec_options = RecorderOptions::new().byte_limit(options.max_bytes);
+        let rec_options = RecorderOptions::new()
+            .byte_limit(options.max_bytes)
+            .signal_encoding(options.signal_encoding)
+            .suspension_forces(frames.suspension);
         // The temporary file is created and registered as one step (an abort that removes the
         // registered temporaries either comes first and refuses it, or removes it).
         let temp = ridesim_record::temp_path_for(&options.path);
@@ -347,7 +352,7 @@ impl McapRecording {
             ("base_time_ns", BASE_TIME_NS.to_string()),
             (
                 "time_base",
-                "log time = 1 s + simulation time (integer ns); JSON timestamps equal log times"
+                "log time = 1 s + simulation time (integer ns); message timestamps equal log times"
                     .to_string(),
             ),
             ("dt_s", dt_s.to_string()),
