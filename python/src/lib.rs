@@ -11,7 +11,7 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict, PyList};
 use ridesim_model::ModelOptions;
-use ridesim_record::{SignalEncoding, decode_message};
+use ridesim_record::{SignalEncoding, decode_message, schema_text};
 use ridesim_road::{AnalysisOptions, CoherenceModel, Iso8608Class, analyze, generate};
 use ridesim_sim::spectra::PsdCollector;
 use ridesim_sim::study::{Study, StudyCase, StudyOptions, StudyRoad, metrics};
@@ -268,15 +268,9 @@ fn drive<'py>(
     psd_segment_s: f64,
     mcap_encoding: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let signal_encoding = match mcap_encoding {
-        "cdr" => SignalEncoding::Cdr,
-        "json" => SignalEncoding::Json,
-        other => {
-            return Err(err(format!(
-                "mcap_encoding {other:?} is not one of \"cdr\", \"json\""
-            )));
-        }
-    };
+    let signal_encoding: SignalEncoding = mcap_encoding
+        .parse()
+        .map_err(|e| err(format!("mcap_encoding {e}")))?;
     let case = select_cases(
         &scenario.into_iter().collect::<Vec<_>>(),
         vehicle.as_deref(),
@@ -612,11 +606,14 @@ fn read_mcap<'py>(
                 None => topic != "/scene",
             };
             let encoding = m.channel.message_encoding.as_str();
-            if !wanted || !matches!(encoding, "json" | "cdr") {
+            let schema = m.channel.schema.as_ref().map_or("", |s| s.name.as_str());
+            // JSON, and ridesim's own CDR schemas (other topics of a merged file are left out
+            // unless asked for by name, when their encoding is an error).
+            let readable = encoding == "json" || schema_text(schema).is_some();
+            if !wanted || !(readable || topics.is_some()) {
                 continue;
             }
             let t0 = *t0.get_or_insert(m.log_time);
-            let schema = m.channel.schema.as_ref().map_or("", |s| s.name.as_str());
             let json: Value = decode_message(schema, encoding, &m.data)
                 .map_err(|e| format!("{}: a message on {topic}: {e}", path.display()))?;
             values.clear();

@@ -1,6 +1,6 @@
 //! `ridesim inspect FILE.mcap`: prints the channels, message counts, time range, metadata and
 //! attachments of an MCAP file and the result of its checks (a small `mcap doctor`: magic, CRCs,
-//! indexes, statistics, schemas, log times, JSON timestamps, finite values, the `/tf` frame
+//! indexes, statistics, schemas, log times, message timestamps, finite values, the `/tf` frame
 //! tree). The checking is [`ridesim_record::check_file`]; this module only renders its
 //! [`FileCheck`]. Exit code 0 if every check passes, 2 otherwise. `-` reads the file from
 //! standard input (a pipe: held in memory, at most [`FileCheck::MAX_STREAM_BYTES`]).
@@ -80,16 +80,22 @@ fn render(path: &Path, c: &FileCheck, all_metadata: bool) -> String {
         );
     }
     let _ = writeln!(out, "channels:");
+    // The schema column as wide as its longest name (at least 26, the table of earlier files).
+    let width = c
+        .channels
+        .iter()
+        .filter_map(|ch| ch.schema_name.as_deref().map(str::len))
+        .fold(26, usize::max);
     let _ = writeln!(
         out,
-        "  {:>3}  {:<12} {:<26} {:<6} {:>9} {:>10}",
+        "  {:>3}  {:<12} {:<width$} {:<6} {:>9} {:>10}",
         "id", "topic", "schema", "enc", "messages", "rate"
     );
     for ch in &c.channels {
         let rate = ch.rate_hz().map_or("-".into(), |hz| format!("{hz:.1} Hz"));
         let _ = writeln!(
             out,
-            "  {:>3}  {:<12} {:<26} {:<6} {:>9} {:>10}",
+            "  {:>3}  {:<12} {:<width$} {:<6} {:>9} {:>10}",
             ch.id,
             ch.topic,
             ch.schema_name.as_deref().unwrap_or("(none)"),

@@ -14,12 +14,13 @@
 //! writes (the timestamp as `{sec, nsec}`), so readers need not care which one a file uses.
 
 use crate::error::{RecordError, RecordResult};
-use crate::frames::{BodyFrame, WheelFrame};
+use crate::frames::{BodyFrame, SuspensionForces, WheelFrame};
 use serde_json::{Map, Number, Value};
 
 /// Which encoding the signal topics `/body` and `/wheel/*` use (`/tf` and `/scene` are always
 /// JSON with Foxglove's JSON Schemas: 1 % of a drive's messages).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+#[non_exhaustive]
 pub enum SignalEncoding {
     /// ROS 2 CDR with `ros2msg` schemas `ridesim_msgs/msg/{Body,Wheel,WheelWithElements}`
     /// (default: about a quarter of the bytes of JSON, written about twice as fast).
@@ -35,6 +36,19 @@ impl SignalEncoding {
         match self {
             SignalEncoding::Cdr => CDR_MESSAGE_ENCODING,
             SignalEncoding::Json => crate::schemas::MESSAGE_ENCODING,
+        }
+    }
+}
+
+impl std::str::FromStr for SignalEncoding {
+    type Err = String;
+
+    /// `cdr` or `json`.
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "cdr" => Ok(SignalEncoding::Cdr),
+            "json" => Ok(SignalEncoding::Json),
+            other => Err(format!("{other:?} is not one of \"cdr\", \"json\"")),
         }
     }
 }
@@ -70,53 +84,58 @@ pub const CDR_SCHEMAS: [(&str, &str); 3] = [
 /// Encapsulation header: representation CDR_LE (`00 01`), options `00 00`.
 const HEADER: [u8; 4] = [0x00, 0x01, 0x00, 0x00];
 
-/// The `float64` fields of `ridesim_msgs/msg/Body`, in order.
-pub(crate) const BODY_FIELDS: [&str; 12] = [
-    "t_s",
-    "distance_m",
-    "heave_m",
-    "roll_rad",
-    "pitch_rad",
-    "heave_rate_m_per_s",
-    "roll_rate_rad_per_s",
-    "pitch_rate_rad_per_s",
-    "heave_acc_m_per_s2",
-    "roll_acc_rad_per_s2",
-    "pitch_acc_rad_per_s2",
-    "heave_acc_wk_m_s2",
+/// A `float64` field of a frame: its name and how to read its value.
+type Field<F> = (&'static str, fn(&F) -> f64);
+
+/// The `float64` fields of `ridesim_msgs/msg/Body`, in order: each name with the value it
+/// carries (one table for the encoder, the decoder and the schema check, so that they cannot
+/// drift apart).
+const BODY: [Field<BodyFrame>; 12] = [
+    ("t_s", |b| b.t_s),
+    ("distance_m", |b| b.distance_m),
+    ("heave_m", |b| b.heave_m),
+    ("roll_rad", |b| b.roll_rad),
+    ("pitch_rad", |b| b.pitch_rad),
+    ("heave_rate_m_per_s", |b| b.heave_rate_m_per_s),
+    ("roll_rate_rad_per_s", |b| b.roll_rate_rad_per_s),
+    ("pitch_rate_rad_per_s", |b| b.pitch_rate_rad_per_s),
+    ("heave_acc_m_per_s2", |b| b.heave_acc_m_per_s2),
+    ("roll_acc_rad_per_s2", |b| b.roll_acc_rad_per_s2),
+    ("pitch_acc_rad_per_s2", |b| b.pitch_acc_rad_per_s2),
+    ("heave_acc_wk_m_s2", |b| b.heave_acc_wk_m_per_s2),
 ];
 
 /// The `float64` fields of `ridesim_msgs/msg/Wheel`, in order (then `bool in_contact`).
-pub(crate) const WHEEL_FIELDS: [&str; 8] = [
-    "hop_m",
-    "hop_rate_m_per_s",
-    "road_m",
-    "body_corner_m",
-    "suspension_travel_m",
-    "tire_deflection_m",
-    "tire_load_n",
-    "dynamic_load_n",
+const WHEEL: [Field<WheelFrame>; 8] = [
+    ("hop_m", |w| w.hop_m),
+    ("hop_rate_m_per_s", |w| w.hop_rate_m_per_s),
+    ("road_m", |w| w.road_m),
+    ("body_corner_m", |w| w.body_corner_m),
+    ("suspension_travel_m", |w| w.suspension_travel_m),
+    ("tire_deflection_m", |w| w.tire_deflection_m),
+    ("tire_load_n", |w| w.tire_load_n),
+    ("dynamic_load_n", |w| w.dynamic_load_n),
 ];
 
-/// The `float64` fields `WheelWithElements` has after [`WHEEL_FIELDS`] (then `in_contact`).
-pub(crate) const ELEMENT_FIELDS: [&str; 3] = [
-    "damper_force_n",
-    "bump_stop_force_n",
-    "rebound_stop_force_n",
+/// The `float64` fields `WheelWithElements` has after [`WHEEL`] (then `bool in_contact`).
+const ELEMENTS: [Field<SuspensionForces>; 3] = [
+    ("damper_force_n", |f| f.damper_force_n),
+    ("bump_stop_force_n", |f| f.bump_stop_force_n),
+    ("rebound_stop_force_n", |f| f.rebound_stop_force_n),
 ];
+
+/// Bytes of a message with `floats` `float64` fields, and `bool in_contact` if `contact`: the
+/// header, the timestamp, the fields.
+const fn message_bytes(floats: usize, contact: bool) -> usize {
+    4 + 8 + 8 * floats + contact as usize
+}
 
 /// Bytes of a `/body` message.
-pub const CDR_BODY_BYTES: usize = 4 + 8 + 8 * BODY_FIELDS.len();
+pub const CDR_BODY_BYTES: usize = message_bytes(BODY.len(), false);
 /// Bytes of a `/wheel/*` message without (`false`) or with (`true`) the elements' forces.
 pub const fn cdr_wheel_bytes(elements: bool) -> usize {
-    4 + 8
-        + 8 * WHEEL_FIELDS.len()
-        + if elements {
-            8 * ELEMENT_FIELDS.len()
-        } else {
-            0
-        }
-        + 1
+    let forces = if elements { ELEMENTS.len() } else { 0 };
+    message_bytes(WHEEL.len() + forces, true)
 }
 
 /// Writes the timestamp, refusing a log time whose seconds do not fit ROS 2's `int32 sec`
@@ -124,26 +143,28 @@ pub const fn cdr_wheel_bytes(elements: bool) -> usize {
 fn time(buf: &mut Vec<u8>, topic: &'static str, t: u64) -> RecordResult<()> {
     let sec = t / 1_000_000_000;
     let Ok(sec) = i32::try_from(sec) else {
-        return Err(RecordError::Setup(format!(
-            "{topic}: log time {t} ns does not fit the CDR timestamp (int32 seconds); \
-             record it with the JSON encoding"
-        )));
+        return Err(RecordError::CdrLogTime {
+            topic,
+            log_time_ns: t,
+        });
     };
     buf.extend_from_slice(&sec.to_le_bytes());
     buf.extend_from_slice(&((t % 1_000_000_000) as u32).to_le_bytes());
     Ok(())
 }
 
-/// Appends `values` as little-endian `float64`, refusing a non-finite one (named by `names`).
-/// −0.0 is written as 0.0, as the JSON encoding does, so both encodings decode to equal values.
-fn floats(
+/// Appends each field's value as a little-endian `float64`, refusing a non-finite one (named by
+/// its field). −0.0 is written as 0.0, as the JSON encoding does, so both encodings decode to
+/// equal values.
+fn floats<F>(
     buf: &mut Vec<u8>,
     topic: &'static str,
     t: u64,
-    names: &[&'static str],
-    values: &[f64],
+    fields: &[Field<F>],
+    frame: &F,
 ) -> RecordResult<()> {
-    for (&name, &v) in names.iter().zip(values) {
+    for (name, value) in fields {
+        let v = value(frame);
         if !v.is_finite() {
             return Err(RecordError::NonFinite {
                 topic,
@@ -168,21 +189,7 @@ pub(crate) fn encode_body(
     buf.clear();
     buf.extend_from_slice(&HEADER);
     time(buf, topic, t)?;
-    let values = [
-        b.t_s,
-        b.distance_m,
-        b.heave_m,
-        b.roll_rad,
-        b.pitch_rad,
-        b.heave_rate_m_per_s,
-        b.roll_rate_rad_per_s,
-        b.pitch_rate_rad_per_s,
-        b.heave_acc_m_per_s2,
-        b.roll_acc_rad_per_s2,
-        b.pitch_acc_rad_per_s2,
-        b.heave_acc_wk_m_per_s2,
-    ];
-    floats(buf, topic, t, &BODY_FIELDS, &values)
+    floats(buf, topic, t, &BODY, b)
 }
 
 /// Encodes a `/wheel/*` message into `buf` (cleared first): `Wheel`, or `WheelWithElements`
@@ -198,37 +205,21 @@ pub(crate) fn encode_wheel(
     buf.clear();
     buf.extend_from_slice(&HEADER);
     time(buf, topic, t)?;
-    let values = [
-        w.hop_m,
-        w.hop_rate_m_per_s,
-        w.road_m,
-        w.body_corner_m,
-        w.suspension_travel_m,
-        w.tire_deflection_m,
-        w.tire_load_n,
-        w.dynamic_load_n,
-    ];
-    floats(buf, topic, t, &WHEEL_FIELDS, &values)?;
+    floats(buf, topic, t, &WHEEL, w)?;
     match (&w.suspension, elements) {
-        (Some(f), true) => {
-            let forces = [
-                f.damper_force_n,
-                f.bump_stop_force_n,
-                f.rebound_stop_force_n,
-            ];
-            floats(buf, topic, t, &ELEMENT_FIELDS, &forces)?;
-        }
+        (Some(f), true) => floats(buf, topic, t, &ELEMENTS, f)?,
         (None, false) => {}
         (Some(_), false) => {
             return Err(RecordError::Setup(format!(
                 "{topic}: the wheel frame carries suspension-element forces, but the recorder \
-                 was set up without them (RecorderOptions::suspension_forces(true))"
+                 was set up without them (RecorderOptions::suspension_forces(true), or \
+                 MessageEncoder::signal_encoding(_, true))"
             )));
         }
         (None, true) => {
             return Err(RecordError::Setup(format!(
                 "{topic}: the recorder was set up with suspension-element forces, but the wheel \
-                 frame has none"
+                 frame has none (RecorderOptions::suspension_forces(false) for a linear vehicle)"
             )));
         }
     }
@@ -236,26 +227,87 @@ pub(crate) fn encode_wheel(
     Ok(())
 }
 
-/// The fields of a CDR schema: its `float64` names and whether `bool in_contact` ends it.
-fn layout(schema_name: &str) -> Option<(&'static [&'static str], &'static [&'static str], bool)> {
+/// The `float64` field names of a ridesim CDR schema, in order, and whether `bool in_contact`
+/// ends it.
+fn layout(schema_name: &str) -> Option<(Vec<&'static str>, bool)> {
+    let body: Vec<&str> = BODY.iter().map(|f| f.0).collect();
+    let wheel: Vec<&str> = WHEEL.iter().map(|f| f.0).collect();
     match schema_name {
-        CDR_BODY_SCHEMA => Some((&BODY_FIELDS, &[], false)),
-        CDR_WHEEL_SCHEMA => Some((&WHEEL_FIELDS, &[], true)),
-        CDR_WHEEL_ELEMENTS_SCHEMA => Some((&WHEEL_FIELDS, &ELEMENT_FIELDS, true)),
+        CDR_BODY_SCHEMA => Some((body, false)),
+        CDR_WHEEL_SCHEMA => Some((wheel, true)),
+        CDR_WHEEL_ELEMENTS_SCHEMA => {
+            let mut all = wheel;
+            all.extend(ELEMENTS.iter().map(|f| f.0));
+            Some((all, true))
+        }
         _ => None,
     }
 }
 
+/// The shipped `ros2msg` text of one of ridesim's CDR schemas (`None` for another name).
+pub fn schema_text(schema_name: &str) -> Option<&'static str> {
+    CDR_SCHEMAS
+        .iter()
+        .find(|(n, _)| *n == schema_name)
+        .map(|(_, t)| *t)
+}
+
+/// The (type, name) field lines of a `.msg` text's main definition (before its first `===`
+/// line; comments and blank lines left out), and those of its `builtin_interfaces/Time`
+/// dependency.
+type Fields<'a> = Vec<(&'a str, &'a str)>;
+fn msg_fields(text: &str) -> (Fields<'_>, Fields<'_>) {
+    fn fields<'a>(lines: &mut dyn Iterator<Item = &'a str>) -> Fields<'a> {
+        lines
+            .take_while(|l| !l.starts_with("==="))
+            .map(|l| l.split('#').next().unwrap_or("").trim())
+            .filter(|l| !l.is_empty())
+            .map(|l| {
+                let mut it = l.split_whitespace();
+                (it.next().unwrap_or(""), it.next().unwrap_or(""))
+            })
+            .collect()
+    }
+    let mut lines = text.lines();
+    let main = fields(&mut lines);
+    let mut time = Vec::new();
+    while let Some(l) = lines.next() {
+        if l.trim() == "MSG: builtin_interfaces/Time" {
+            time = fields(&mut lines);
+        }
+    }
+    (main, time)
+}
+
+/// Whether a `ros2msg` text defines the layout ridesim decodes `schema_name` with: the same
+/// fields, types and order, and `builtin_interfaces/Time` as `int32 sec`, `uint32 nanosec`
+/// (comments and spacing may differ). `false` for a text that is not UTF-8 or a name that is
+/// not ridesim's.
+pub fn text_matches_layout(schema_name: &str, text: &[u8]) -> bool {
+    let (Some((floats, contact)), Ok(text)) = (layout(schema_name), std::str::from_utf8(text))
+    else {
+        return false;
+    };
+    let mut want = vec![("builtin_interfaces/Time", "timestamp")];
+    want.extend(floats.iter().map(|f| ("float64", *f)));
+    if contact {
+        want.push(("bool", "in_contact"));
+    }
+    msg_fields(text) == (want, vec![("int32", "sec"), ("uint32", "nanosec")])
+}
+
 /// Decodes a CDR message of one of ridesim's schemas into the object the JSON encoding writes
-/// (a non-finite number becomes `null`, as in JSON).
+/// (a non-finite number becomes `null`, as in JSON). Only ridesim's own layout is read: the
+/// length must be exact (no trailing alignment padding, which ridesim never writes) and the
+/// representation CDR little-endian (`00 01`; the two option bytes are not read).
 ///
 /// # Errors
 /// An unknown schema, a wrong encapsulation header or length, or a `bool` that is not 0 or 1.
 pub fn decode_cdr(schema_name: &str, data: &[u8]) -> Result<Value, String> {
-    let Some((floats, extra, contact)) = layout(schema_name) else {
+    let Some((floats, contact)) = layout(schema_name) else {
         return Err(format!("no CDR layout for schema {schema_name:?}"));
     };
-    let want = 12 + 8 * (floats.len() + extra.len()) + usize::from(contact);
+    let want = message_bytes(floats.len(), contact);
     if data.len() != want {
         return Err(format!(
             "{schema_name}: CDR message of {} bytes, the schema's layout has {want}",
@@ -276,7 +328,7 @@ pub fn decode_cdr(schema_name: &str, data: &[u8]) -> Result<Value, String> {
     ts.insert("sec".into(), sec.into());
     ts.insert("nsec".into(), nsec.into());
     o.insert("timestamp".into(), Value::Object(ts));
-    for (k, name) in floats.iter().chain(extra).enumerate() {
+    for (k, name) in floats.iter().enumerate() {
         let at = 12 + 8 * k;
         let v = f64::from_le_bytes(data[at..at + 8].try_into().expect("8 bytes"));
         o.insert(
@@ -325,50 +377,109 @@ pub fn decode_message(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::frames::SuspensionForces;
-
-    /// The field lines of a `.msg` text (before its first dependency), as (type, name).
-    fn msg_fields(text: &str) -> Vec<(String, String)> {
-        text.lines()
-            .take_while(|l| !l.starts_with("===="))
-            .map(|l| l.split('#').next().unwrap().trim())
-            .filter(|l| !l.is_empty())
-            .map(|l| {
-                let mut it = l.split_whitespace();
-                (it.next().unwrap().into(), it.next().unwrap().into())
-            })
-            .collect()
-    }
 
     /// The shipped schema texts list exactly the fields, types and order the encoder writes:
     /// the independent decoders of tests/mcap (Python `mcap-ros2-support`, npm
-    /// `@foxglove/rosmsg2-serialization`) decode by the text, ridesim's own by these tables.
+    /// `@foxglove/rosmsg2-serialization`) decode by the text, ridesim's own by the tables.
     #[test]
     fn schema_texts_match_the_layouts() {
         for (name, text) in CDR_SCHEMAS {
-            let (floats, extra, contact) = layout(name).unwrap();
-            let mut want = vec![(
-                "builtin_interfaces/Time".to_string(),
-                "timestamp".to_string(),
-            )];
-            want.extend(
-                floats
-                    .iter()
-                    .chain(extra)
-                    .map(|f| ("float64".into(), (*f).into())),
-            );
-            if contact {
-                want.push(("bool".into(), "in_contact".into()));
-            }
-            assert_eq!(msg_fields(text), want, "{name}");
+            assert!(text_matches_layout(name, text.as_bytes()), "{name}");
             assert!(
-                text.contains("MSG: builtin_interfaces/Time\nint32 sec\nuint32 nanosec"),
+                text.contains("\nMSG: builtin_interfaces/Time\nint32 sec\nuint32 nanosec\n"),
                 "{name}"
             );
+            // Comments may change; a field may not.
+            let comment = text.replace("# Road height under the tire", "# the road");
+            assert!(text_matches_layout(name, comment.as_bytes()), "{name}");
+            let first = msg_fields(text).0[1];
+            let line = format!("{} {}\n", first.0, first.1);
+            let moved = text
+                .replacen(&line, "", 1)
+                .replacen("\n====", &format!("\n{line}===="), 1);
+            let float32 = text.replacen("float64 ", "float32 ", 1);
+            let nsec = text.replace("uint32 nanosec", "uint32 nsec");
+            for bad in [moved, float32, nsec] {
+                assert!(!text_matches_layout(name, bad.as_bytes()), "{name}: {bad}");
+            }
+            assert!(!text_matches_layout(name, &[0xff, 0xfe]));
         }
+        assert!(!text_matches_layout("ridesim.Body", b""));
         assert_eq!(CDR_BODY_BYTES, 108);
         assert_eq!(cdr_wheel_bytes(false), 77);
         assert_eq!(cdr_wheel_bytes(true), 101);
+    }
+
+    /// Every field through both encoders, each with its own value: CDR and JSON decode to the
+    /// same object (a field written in the wrong place, or under the wrong name, differs).
+    #[test]
+    fn cdr_and_json_encoders_agree_field_by_field() {
+        let v = |k: u32| 1.0 + f64::from(k) / 7.0;
+        let b = BodyFrame {
+            t_s: v(0),
+            distance_m: v(1),
+            heave_m: v(2),
+            roll_rad: v(3),
+            pitch_rad: v(4),
+            heave_rate_m_per_s: v(5),
+            roll_rate_rad_per_s: v(6),
+            pitch_rate_rad_per_s: v(7),
+            heave_acc_m_per_s2: v(8),
+            roll_acc_rad_per_s2: v(9),
+            pitch_acc_rad_per_s2: v(10),
+            heave_acc_wk_m_per_s2: v(11),
+        };
+        let w = WheelFrame {
+            hop_m: v(12),
+            hop_rate_m_per_s: v(13),
+            road_m: v(14),
+            body_corner_m: v(15),
+            suspension_travel_m: v(16),
+            tire_deflection_m: v(17),
+            tire_load_n: v(18),
+            dynamic_load_n: v(19),
+            in_contact: true,
+            suspension: Some(SuspensionForces {
+                damper_force_n: v(20),
+                bump_stop_force_n: v(21),
+                rebound_stop_force_n: v(22),
+            }),
+        };
+        let geometry =
+            crate::VehicleGeometry::passenger_car(ridesim_model::Corners::from_fn(|w| {
+                [1.0, if w.index() % 2 == 0 { 0.7 } else { -0.7 }]
+            }));
+        let road = crate::RoadSurface {
+            dx_m: 0.1,
+            start_x_m: 0.0,
+            left_m: vec![0.0; 4],
+            right_m: vec![0.0; 4],
+            left_y_m: 0.7,
+            right_y_m: -0.7,
+        };
+        let decoded = |encoding: SignalEncoding| {
+            let mut e = crate::MessageEncoder::new(geometry.clone(), road.clone())
+                .unwrap()
+                .signal_encoding(encoding, true);
+            let mut out = Vec::new();
+            let wheels = ridesim_model::Corners::from_fn(|_| w);
+            e.signals(1_500_000_000, &b, &wheels, &mut |topic, data| {
+                let schema = match (encoding, topic) {
+                    (SignalEncoding::Json, _) => "",
+                    (_, crate::Topic::Body) => CDR_BODY_SCHEMA,
+                    _ => CDR_WHEEL_ELEMENTS_SCHEMA,
+                };
+                out.push(decode_message(schema, encoding.message_encoding(), data).unwrap());
+                Ok(())
+            })
+            .unwrap();
+            out
+        };
+        let (cdr, json) = (decoded(SignalEncoding::Cdr), decoded(SignalEncoding::Json));
+        assert_eq!(cdr.len(), 5);
+        assert_eq!(cdr, json);
+        assert_eq!(cdr[0].as_object().unwrap().len(), 13);
+        assert_eq!(cdr[1].as_object().unwrap().len(), 13);
     }
 
     /// The bytes of a message, worked out by hand from the CDR rules (XCDR1, little-endian,
@@ -462,6 +573,13 @@ mod tests {
             &BodyFrame::default(),
         );
         assert!(e.unwrap_err().to_string().contains("int32"));
+        assert_eq!("json".parse(), Ok(SignalEncoding::Json));
+        assert!(
+            "xml"
+                .parse::<SignalEncoding>()
+                .unwrap_err()
+                .contains("\"cdr\"")
+        );
         encode_wheel(&mut buf, "/wheel/fl", 1, &WheelFrame::default(), false).unwrap();
         let mut bad = buf.clone();
         bad[76] = 2;

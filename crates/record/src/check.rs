@@ -6,8 +6,9 @@
 //! data section, the summary section and the attachments; indexes (chunk indexes match their
 //! chunks, message indexes cover every message, schemas and channels repeated in the summary);
 //! statistics; schema names and encodings; log times (above zero, non-decreasing, publish time =
-//! log time); JSON `timestamp` fields equal to the log times; no `null` (non-finite) values; the
-//! `/tf` frame tree connected from `world`.
+//! log time); every message decoded (JSON, or ridesim's CDR by its layout) with its `timestamp`
+//! fields equal to the log time and no `null` (non-finite) values; the `/tf` frame tree
+//! connected from `world`.
 //!
 //! The file is streamed: memory stays bounded by the largest chunk (or attachment), and no length
 //! read from the file is allocated before it is checked against the bytes left and the stated
@@ -113,7 +114,7 @@ pub struct ChannelSummary {
     pub topic: String,
     /// Schema name (none for a schemaless channel or an unknown schema id).
     pub schema_name: Option<String>,
-    /// Message encoding (`json` for ridesim).
+    /// Message encoding (`json`, or `cdr` for ridesim's signal topics).
     pub message_encoding: String,
     /// Messages on the channel.
     pub message_count: u64,
@@ -257,7 +258,7 @@ const READ_PIECE: usize = 1 << 20;
 
 /// Checks the MCAP file at `path`, like a small `mcap doctor`: every group of [`CHECKS`] (magic,
 /// header, DataEnd and footer; CRCs of chunks, data section, summary section and attachments;
-/// chunk and message indexes; statistics; schema names and encodings; log times; JSON
+/// chunk and message indexes; statistics; schema names and encodings; log times; message
 /// timestamps equal to log times; no `null` values; the `/tf` tree connected from `world`).
 ///
 /// The file is streamed: memory stays bounded by the largest chunk or attachment, and a corrupt
@@ -794,16 +795,18 @@ impl State {
         ch.count += 1;
         ch.first_ns = ch.first_ns.min(h.log_time);
         ch.last_ns = ch.last_ns.max(h.log_time);
-        let schema = self.schemas.get(&ch.schema_id).map(|s| s.name.as_str());
-        let decoded = match (ch.message_encoding.as_str(), schema) {
-            ("json", _) => serde_json::from_slice(data).map_err(|e| format!("not valid JSON: {e}")),
-            (crate::cdr::CDR_MESSAGE_ENCODING, Some(name))
-                if crate::cdr::CDR_SCHEMAS.iter().any(|(n, _)| *n == name) =>
-            {
-                crate::cdr::decode_cdr(name, data)
-            }
-            _ => return,
-        };
+        let schema = self
+            .schemas
+            .get(&ch.schema_id)
+            .map_or("", |s| s.name.as_str());
+        // JSON, and ridesim's own CDR schemas (another schema's CDR has no layout here).
+        let ours = crate::cdr::schema_text(schema).is_some();
+        if !(ch.message_encoding == "json"
+            || ch.message_encoding == crate::cdr::CDR_MESSAGE_ENCODING && ours)
+        {
+            return;
+        }
+        let decoded = crate::cdr::decode_message(schema, &ch.message_encoding, data);
         let topic = &ch.topic;
         let v: Value = match decoded {
             Ok(v) => v,
@@ -1160,19 +1163,18 @@ impl State {
                 if header.id == 0 {
                     r.error("schema with id 0 (reserved)".into());
                 }
-                // Once per schema (its summary copy is compared with the first by name and
-                // encoding below).
-                if !self.schemas.contains_key(&header.id)
-                    && header.encoding == crate::cdr::ROS2_SCHEMA_ENCODING
-                    && let Some((_, text)) = crate::cdr::CDR_SCHEMAS
-                        .iter()
-                        .find(|(n, _)| *n == header.name)
-                    && data.as_ref() != text.as_bytes()
+                // Every copy (the data section's and the summary's: an indexed reader uses the
+                // latter), by its fields; comments may differ.
+                if header.encoding == crate::cdr::ROS2_SCHEMA_ENCODING
+                    && crate::cdr::schema_text(&header.name).is_some()
+                    && !crate::cdr::text_matches_layout(&header.name, data.as_ref())
                 {
                     r.error(format!(
-                        "schema {:?} (id {}) differs from ridesim's definition: its CDR layout \
-                         is not the one ridesim writes",
-                        header.name, header.id
+                        "schema {:?} (id {}{}) differs from ridesim's definition: its CDR \
+                         layout is not the one ridesim writes",
+                        header.name,
+                        header.id,
+                        if self.in_summary { ", summary" } else { "" }
                     ));
                 }
                 let e = self.schemas.entry(header.id).or_insert_with(|| SchemaInfo {
@@ -1322,13 +1324,32 @@ impl State {
                 }
             }
             if let (Some(expected), Some(s)) = (expected_schemas(&c.topic), schema)
-                && !expected.contains(&s.name.as_str())
+                && !expected.contains(&(s.name.as_str(), c.message_encoding.as_str()))
             {
+                let names: Vec<String> =
+                    expected.iter().map(|(n, e)| format!("{n} ({e})")).collect();
                 r.error(format!(
-                    "{}: schema {:?}, expected one of {expected:?}",
-                    c.topic, s.name
+                    "{}: schema {:?} with {} messages, expected one of {}",
+                    c.topic,
+                    s.name,
+                    c.message_encoding,
+                    names.join(", ")
                 ));
             }
+        }
+        // The four wheels share one schema and encoding (one layout for the whole car).
+        let wheels: BTreeSet<(&str, &str)> = self
+            .channels
+            .values()
+            .filter(|c| c.topic.starts_with("/wheel/") && expected_schemas(&c.topic).is_some())
+            .filter_map(|c| {
+                let s = self.schemas.get(&c.schema_id)?;
+                Some((s.name.as_str(), c.message_encoding.as_str()))
+            })
+            .collect();
+        if wheels.len() > 1 {
+            let list: Vec<String> = wheels.iter().map(|(n, e)| format!("{n} ({e})")).collect();
+            r.error(format!("the wheel topics mix schemas: {}", list.join(", ")));
         }
         match self.statistics.as_slice() {
             [] => self.convention(r, "no statistics record".into()),
@@ -1501,14 +1522,20 @@ impl State {
     }
 }
 
-/// The schemas a ridesim topic may have: its JSON Schema, and for the signal topics their CDR
-/// schemas.
-fn expected_schemas(topic: &str) -> Option<&'static [&'static str]> {
+/// The (schema name, message encoding) pairs a ridesim topic may have: its JSON Schema with
+/// JSON, and for the signal topics their CDR schemas with CDR (schema encodings are checked
+/// against the message encodings above).
+fn expected_schemas(topic: &str) -> Option<&'static [(&'static str, &'static str)]> {
     use crate::cdr::{CDR_BODY_SCHEMA, CDR_WHEEL_ELEMENTS_SCHEMA, CDR_WHEEL_SCHEMA};
-    const TF: &[&str] = &["foxglove.FrameTransforms"];
-    const SCENE: &[&str] = &["foxglove.SceneUpdate"];
-    const BODY: &[&str] = &["ridesim.Body", CDR_BODY_SCHEMA];
-    const WHEEL: &[&str] = &["ridesim.Wheel", CDR_WHEEL_SCHEMA, CDR_WHEEL_ELEMENTS_SCHEMA];
+    type Pairs = &'static [(&'static str, &'static str)];
+    const TF: Pairs = &[("foxglove.FrameTransforms", "json")];
+    const SCENE: Pairs = &[("foxglove.SceneUpdate", "json")];
+    const BODY: Pairs = &[("ridesim.Body", "json"), (CDR_BODY_SCHEMA, "cdr")];
+    const WHEEL: Pairs = &[
+        ("ridesim.Wheel", "json"),
+        (CDR_WHEEL_SCHEMA, "cdr"),
+        (CDR_WHEEL_ELEMENTS_SCHEMA, "cdr"),
+    ];
     let (_, json) = crate::schemas::TOPICS.iter().find(|(t, _)| *t == topic)?;
     Some(match *json {
         "foxglove.FrameTransforms" => TF,
@@ -1531,7 +1558,10 @@ fn count_nulls(v: &Value) -> u64 {
 fn time_ns(v: &Value) -> Option<u64> {
     let sec = v.get("sec")?.as_u64()?;
     let nsec = v.get("nsec")?.as_u64()?;
-    (nsec < 1_000_000_000).then(|| sec * 1_000_000_000 + nsec)
+    // Checked: a hostile `sec` must not overflow.
+    sec.checked_mul(1_000_000_000)?
+        .checked_add(nsec)
+        .filter(|_| nsec < 1_000_000_000)
 }
 
 /// Every `timestamp` of a message (top-level, `/tf` transforms, `/scene` entities).

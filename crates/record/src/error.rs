@@ -49,6 +49,16 @@ pub enum RecordError {
         /// The last accepted log time, ns (0 before the first message).
         previous_ns: u64,
     },
+    /// A log time whose seconds do not fit the CDR timestamp (`int32 sec`: 68 years).
+    #[error(
+        "log time {log_time_ns} ns of {topic} does not fit the CDR timestamp (int32 seconds, 68 years); record with the JSON encoding (--mcap-encoding json)"
+    )]
+    CdrLogTime {
+        /// Topic of the message.
+        topic: &'static str,
+        /// The log time, ns.
+        log_time_ns: u64,
+    },
     /// Invalid recorder setup (geometry, road profile, rates).
     #[error("invalid recorder setup: {0}")]
     Setup(String),

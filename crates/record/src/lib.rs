@@ -84,7 +84,7 @@ struct ReadmeDoctests;
 pub use cdr::{
     CDR_BODY_BYTES, CDR_BODY_SCHEMA, CDR_MESSAGE_ENCODING, CDR_SCHEMAS, CDR_WHEEL_ELEMENTS_SCHEMA,
     CDR_WHEEL_SCHEMA, ROS2_SCHEMA_ENCODING, SignalEncoding, cdr_wheel_bytes, decode_cdr,
-    decode_message,
+    decode_message, schema_text, text_matches_layout,
 };
 pub use check::{
     AttachmentInfo, CHECKS, ChannelSummary, FileCheck, FrameEdge, HeaderInfo, MetadataInfo,

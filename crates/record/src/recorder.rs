@@ -2,8 +2,8 @@
 //! a temporary file next to the target and renames it into place only once the file is complete.
 
 use crate::cdr::{
-    CDR_BODY_SCHEMA, CDR_MESSAGE_ENCODING, CDR_SCHEMAS, CDR_WHEEL_ELEMENTS_SCHEMA,
-    CDR_WHEEL_SCHEMA, ROS2_SCHEMA_ENCODING, SignalEncoding,
+    CDR_BODY_SCHEMA, CDR_WHEEL_ELEMENTS_SCHEMA, CDR_WHEEL_SCHEMA, ROS2_SCHEMA_ENCODING,
+    SignalEncoding, schema_text,
 };
 use crate::encoder::{MessageEncoder, Topic};
 use crate::error::{RecordError, RecordResult};
@@ -419,11 +419,8 @@ impl<W: Write + Seek + Send + 'static> Recorder<W> {
             (name, SCHEMA_ENCODING, text, MESSAGE_ENCODING)
         };
         let ros2 = |name: &'static str| {
-            let text = CDR_SCHEMAS
-                .iter()
-                .find(|(n, _)| *n == name)
-                .map(|(_, t)| *t);
-            (name, ROS2_SCHEMA_ENCODING, text, CDR_MESSAGE_ENCODING)
+            let encoding = options.signal_encoding.message_encoding();
+            (name, ROS2_SCHEMA_ENCODING, schema_text(name), encoding)
         };
         let mut schema_ids: BTreeMap<&str, u16> = BTreeMap::new();
         let none = BTreeMap::new();

@@ -364,7 +364,7 @@ fn bad_contents_are_found() {
         "/raw: message at 2000000000 ns has null (non-finite) values",
         "1 null (non-finite) values in messages",
         "frames not reachable from `world` through /tf: ghost, wheel",
-        "/tf: schema \"ridesim.Wheel\", expected one of [\"foxglove.FrameTransforms\"]",
+        "/tf: schema \"ridesim.Wheel\" with json messages, expected one of foxglove.FrameTransforms (json)",
     ] {
         assert!(
             c.errors.iter().any(|e| e == needle),
@@ -424,6 +424,31 @@ fn bad_contents_file(library: &str) -> Vec<u8> {
     w.into_inner().into_inner()
 }
 
+/// A JSON timestamp whose seconds overflow u64 nanoseconds is a mismatch, not a panic.
+#[test]
+fn an_overflowing_json_timestamp_is_a_finding() {
+    let mut w = mcap::WriteOptions::new()
+        .library(LIBRARY)
+        .create(Cursor::new(Vec::new()))
+        .unwrap();
+    let raw = w.add_channel(0, "/raw", "json", &BTreeMap::new()).unwrap();
+    let header = mcap::records::MessageHeader {
+        channel_id: raw,
+        sequence: 1,
+        log_time: BASE_TIME_NS,
+        publish_time: BASE_TIME_NS,
+    };
+    let data = br#"{"timestamp":{"sec":18446744073709551615,"nsec":0}}"#;
+    w.write_to_known_channel(&header, data).unwrap();
+    w.finish().unwrap();
+    let c = check_bytes(&w.into_inner().into_inner());
+    assert!(
+        has_error(&c, "/raw: message timestamp None ns differs"),
+        "{:?}",
+        c.errors
+    );
+}
+
 /// CDR messages checked by their layout: a short message, a NaN, a timestamp that is not the
 /// log time, a schema text that is not ridesim's, a CDR channel with a JSON Schema.
 #[test]
@@ -481,7 +506,11 @@ fn bad_cdr_contents_are_found() {
         "/wheel/fl: message at 1000000000 ns has null (non-finite) values",
         "/wheel/fl: message timestamp Some(1000000000) ns differs from the log time 1000000005 ns",
         "schema \"ridesim_msgs/msg/Body\" (id 2) differs from ridesim's definition: its CDR layout is not the one ridesim writes",
+        // The summary's copy too (what an indexed reader uses).
+        "schema \"ridesim_msgs/msg/Body\" (id 2, summary) differs from ridesim's definition: its CDR layout is not the one ridesim writes",
         "/wheel/fr: CDR channel with schema encoding \"jsonschema\" (expected ros2msg)",
+        "/wheel/fr: schema \"ridesim.Wheel\" with cdr messages, expected one of ridesim.Wheel (json), ridesim_msgs/msg/Wheel (cdr), ridesim_msgs/msg/WheelWithElements (cdr)",
+        "the wheel topics mix schemas: ridesim.Wheel (cdr), ridesim_msgs/msg/Wheel (cdr)",
     ] {
         assert!(
             c.errors.iter().any(|e| e == needle),
@@ -494,7 +523,7 @@ fn bad_cdr_contents_are_found() {
         &c,
         "/body: message at 1000000005 ns: ridesim_msgs/msg/Body: CDR message of 4 bytes"
     ));
-    assert_eq!(c.errors.len(), 7, "{:?}", c.errors);
+    assert_eq!(c.errors.len(), 10, "{:?}", c.errors);
 }
 
 #[test]
