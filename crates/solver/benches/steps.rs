@@ -14,9 +14,14 @@
 //! figure before issue 13; `newmark_avx2_*` the fast path's AVX2 build where the CPU also has
 //! AVX-512 (`with_avx512(false)`); `newmark_recurrence_only` the fast path's step recurrence
 //! alone (no inputs, loads, checks or statistics): the arithmetic floor of one step.
+//!
+//! `nonlinear_*`: the `sedan-nonlinear` preset (damper curves, bump and rebound stops; Newton's
+//! iteration on the element forces in every step) on the class C profile with unilateral
+//! contact and the suspension-element statistics, on the fast path and on the general path
+//! (`nonlinear_newmark_general_*`); the bench prints the mean Newton iterations per step.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use ridesim_model::{Corners, Model, ModelOptions, WheelInput, paper_vehicle};
+use ridesim_model::{Corners, Model, ModelOptions, WheelInput, builtin_vehicle, paper_vehicle};
 use ridesim_road::{Iso8608Class, RoadSpec, WheelInputs, generate};
 use ridesim_solver::{
     Contact, DriveStatistics, InitialState, Integrator, NoSamples, Scheme, SolverOptions,
@@ -111,6 +116,50 @@ fn bench(c: &mut Criterion) {
                 });
             }
         }
+    }
+    // Nonlinear suspension elements.
+    let sedan = Model::new(
+        &builtin_vehicle("sedan-nonlinear").unwrap(),
+        ModelOptions::default(),
+    )
+    .unwrap();
+    let sedan_profile = profile_inputs(&sedan);
+    for (name, fast) in [
+        ("nonlinear_newmark", true),
+        ("nonlinear_newmark_general", false),
+    ] {
+        let opts = SolverOptions {
+            scheme: Scheme::newmark_average_acceleration(),
+            dt_s: 1e-3,
+            contact: Contact::Unilateral,
+        };
+        let run = || {
+            let mut integ = Integrator::new(&sedan, opts).unwrap().with_fast_path(fast);
+            let mut stats = DriveStatistics::new(1e-3, 0.0, sedan.static_tire_load_n)
+                .with_suspension_elements(true);
+            let mut inputs = sedan_profile.iter().copied();
+            integ
+                .run_with_statistics(
+                    &mut inputs,
+                    STEPS,
+                    InitialState::StaticOnRoad,
+                    SPEED_M_PER_S,
+                    &mut stats,
+                    &mut NoSamples,
+                )
+                .unwrap();
+            (stats.summary(), integ.iteration_stats())
+        };
+        if let (_, Some(it)) = run() {
+            eprintln!(
+                "{name}: {:.2} Newton iterations per step (at most {})",
+                it.mean_iterations_per_step(),
+                it.max_iterations_per_step
+            );
+        }
+        g.bench_function(format!("{name}_unilateral_profile"), |b| {
+            b.iter(|| black_box(run()))
+        });
     }
     // The arithmetic floor: the fast path's recurrence alone (no inputs, loads, checks or
     // statistics), Newmark, linear contact.

@@ -33,8 +33,10 @@
 //! out of C_s. RK4 evaluates the laws in every stage. Newmark solves each step's implicit
 //! equation for the four corner compressions: with P = Gᵀ K̂⁻¹ G (4×4) and s⁰ the compressions
 //! of the linear solve, `s = s⁰ − P N(s)`, where ṡ is affine in s through the Newmark
-//! relations; Newton's method with the tangent slopes of the curves (J = I + P·diag(∂N/∂s),
-//! never singular since P is positive definite and the slopes are ≥ 0). The laws are piecewise
+//! relations; Newton's method with the tangent slopes D = diag(∂N/∂s) ≥ 0 of the curves, each
+//! iteration's system (I + P D) x = s⁰ − P (N(s) − D s) solved in its symmetric form
+//! (P⁻¹ + D) x = P⁻¹ s⁰ − (N(s) − D s): positive definite, so a 4 × 4 Cholesky solve with no
+//! pivoting (P⁻¹ once per contact pattern). The laws are piecewise
 //! linear, so an iterate whose curve segments are those of the linearisation it came from is
 //! the exact solution: the iteration stops there, or when the compressions change by at most
 //! [`NEWTON_TOLERANCE_M`], and counts a step as unconverged after [`NEWTON_MAX_ITERATIONS`]
@@ -210,10 +212,11 @@ struct Pattern {
     b1: Mat7,
     b2: Mat7,
     b3: Mat7,
-    /// Nonlinear elements only (zero otherwise): K̂⁻¹ G (7×4, the geometry vectors as columns)
-    /// and P = Gᵀ K̂⁻¹ G.
+    /// Nonlinear elements only (zero otherwise): K̂⁻¹ G (7×4, the geometry vectors as columns).
     wg: Mat7x4,
-    pg: Mat4,
+    /// Nonlinear elements only: P⁻¹ with P = Gᵀ K̂⁻¹ G, symmetric positive definite (Newton's
+    /// system in its symmetric form).
+    pg_inv: Mat4,
 }
 
 /// Convergence tolerance of the Newmark iteration on the nonlinear suspension forces: the
@@ -253,10 +256,70 @@ impl IterationStats {
     }
 }
 
+/// A piecewise-linear curve prepared for the time loop: its points' x and y and each
+/// segment's slope, computed once as [`ridesim_model::Curve::eval_on`] computes it (the same
+/// bits, without a division per evaluation).
+struct PreparedCurve {
+    x: Vec<f64>,
+    y: Vec<f64>,
+    slope: Vec<f64>,
+}
+
+impl PreparedCurve {
+    fn new(c: &ridesim_model::Curve) -> Self {
+        let p = &c.points;
+        PreparedCurve {
+            x: p.iter().map(|q| q[0]).collect(),
+            y: p.iter().map(|q| q[1]).collect(),
+            slope: p
+                .windows(2)
+                .map(|w| (w[1][1] - w[0][1]) / (w[1][0] - w[0][0]))
+                .collect(),
+        }
+    }
+
+    /// [`ridesim_model::Curve::segment`].
+    #[inline]
+    fn segment(&self, x: f64) -> usize {
+        let last = self.x.len() - 2;
+        let mut i = 0;
+        while i < last && x >= self.x[i + 1] {
+            i += 1;
+        }
+        i
+    }
+
+    /// [`ridesim_model::Curve::eval_on`]: the value and slope at `x` on segment `i`.
+    #[inline]
+    fn eval_on(&self, i: usize, x: f64) -> (f64, f64) {
+        let slope = self.slope[i];
+        (self.y[i] + slope * (x - self.x[i]), slope)
+    }
+}
+
+/// One corner's elements prepared for the time loop.
+struct PreparedElements {
+    damper: Option<PreparedCurve>,
+    /// (clearance, curve) of each stop, m.
+    bump_stop: Option<(f64, PreparedCurve)>,
+    rebound_stop: Option<(f64, PreparedCurve)>,
+}
+
+impl PreparedElements {
+    fn new(e: &SuspensionElements) -> Self {
+        let stop = |s: &ridesim_model::StopSpec| (s.clearance_m, PreparedCurve::new(&s.curve));
+        PreparedElements {
+            damper: e.damper.as_ref().map(PreparedCurve::new),
+            bump_stop: e.bump_stop.as_ref().map(stop),
+            rebound_stop: e.rebound_stop.as_ref().map(stop),
+        }
+    }
+}
+
 /// The nonlinear suspension elements prepared for the time loop.
 struct Nonlinear {
     /// Per corner (index = `Wheel::index`).
-    elements: [SuspensionElements; 4],
+    elements: [PreparedElements; 4],
     /// The geometry vectors G_i as columns.
     g: Mat7x4,
 }
@@ -296,21 +359,21 @@ impl Nonlinear {
                 slope += k * rate_per_s;
                 code |= seg as u32 + 1;
             }
-            if let Some(b) = &e.bump_stop {
-                let p = s[i] - b.clearance_m;
+            if let Some((clearance_m, curve)) = &e.bump_stop {
+                let p = s[i] - clearance_m;
                 if p > 0.0 {
-                    let seg = b.curve.segment(p);
-                    let (force, k) = b.curve.eval_on(seg, p);
+                    let seg = curve.segment(p);
+                    let (force, k) = curve.eval_on(seg, p);
                     f.bump[i] = force;
                     slope += k;
                     code |= (seg as u32 + 1) << 10;
                 }
             }
-            if let Some(r) = &e.rebound_stop {
-                let p = -s[i] - r.clearance_m;
+            if let Some((clearance_m, curve)) = &e.rebound_stop {
+                let p = -s[i] - clearance_m;
                 if p > 0.0 {
-                    let seg = r.curve.segment(p);
-                    let (force, k) = r.curve.eval_on(seg, p);
+                    let seg = curve.segment(p);
+                    let (force, k) = curve.eval_on(seg, p);
                     f.rebound[i] = force;
                     slope += k;
                     code |= (seg as u32 + 1) << 20;
@@ -322,6 +385,53 @@ impl Nonlinear {
         }
         f
     }
+}
+
+/// Solves `m x = b` for a symmetric positive definite 4 × 4 `m` by its L D Lᵀ factors
+/// (unrolled, no square roots, one division per pivot: Newton's system of the nonlinear
+/// elements, solved once per iteration); `None` if a pivot is not positive (`m` not positive
+/// definite to working precision).
+#[inline]
+fn solve_spd4(m: &Mat4, b: &Vec4) -> Option<Vec4> {
+    // l[i][k] (i > k) the unit lower factor, d[j] the pivots, r[j] = 1 / d[j].
+    let mut l = [[0.0f64; 4]; 4];
+    let mut d = [0.0f64; 4];
+    let mut r = [0.0f64; 4];
+    for j in 0..4 {
+        let mut dj = m[(j, j)];
+        for k in 0..j {
+            dj -= l[j][k] * l[j][k] * d[k];
+        }
+        if dj.is_nan() || dj <= 0.0 {
+            return None;
+        }
+        d[j] = dj;
+        r[j] = 1.0 / dj;
+        for i in j + 1..4 {
+            let mut x = m[(i, j)];
+            for k in 0..j {
+                x -= l[i][k] * l[j][k] * d[k];
+            }
+            l[i][j] = x * r[j];
+        }
+    }
+    let mut y = [0.0f64; 4];
+    for i in 0..4 {
+        let mut x = b[i];
+        for k in 0..i {
+            x -= l[i][k] * y[k];
+        }
+        y[i] = x;
+    }
+    let mut x = [0.0f64; 4];
+    for i in (0..4).rev() {
+        let mut v = y[i] * r[i];
+        for k in i + 1..4 {
+            v -= l[k][i] * x[k];
+        }
+        x[i] = v;
+    }
+    Some(Vec4::from(x))
 }
 
 /// A prepared integrator for one model and options.
@@ -430,7 +540,7 @@ impl<'m> Integrator<'m> {
                 }
             }
             Nonlinear {
-                elements: Corners::from_fn(|w| model.elements[w].clone()).0,
+                elements: Corners::from_fn(|w| PreparedElements::new(&model.elements[w])).0,
                 g,
             }
         });
@@ -549,7 +659,8 @@ impl<'m> Integrator<'m> {
             let (mut k, mut c) = self.pattern_kc(p);
             if let Some(nl) = &self.nonlinear {
                 // The stiffest segments of the stops and of the damper curves.
-                for (j, e) in nl.elements.iter().enumerate() {
+                for (j, w) in Wheel::ALL.iter().enumerate() {
+                    let e = &self.model.elements[*w];
                     let gg = nl.g.column(j) * nl.g.column(j).transpose();
                     let stop = [&e.bump_stop, &e.rebound_stop]
                         .iter()
@@ -606,10 +717,17 @@ impl<'m> Integrator<'m> {
             let a2 = m * (1.0 / (beta * h)) + c * (gamma / beta - 1.0);
             let a3 = m * (1.0 / (2.0 * beta) - 1.0) + c * (h * (gamma / (2.0 * beta) - 1.0));
             let w = SMatrix::<f64, 7, 4>::from_fn(|i, j| khat_inv[(i, wheel_row(Wheel::ALL[j]))]);
-            let (wg, pg) = match &self.nonlinear {
+            let (wg, pg_inv) = match &self.nonlinear {
                 Some(nl) => {
                     let wg = khat_inv * nl.g;
-                    (wg, nl.g.transpose() * wg)
+                    let pg = nl.g.transpose() * wg;
+                    // P is symmetric positive definite (K̂ is, and the geometry vectors are
+                    // independent: each moves its own wheel); its inverse symmetrised.
+                    let inv = pg
+                        .cholesky()
+                        .map(|c| c.inverse())
+                        .expect("P = Gᵀ K̂⁻¹ G is positive definite");
+                    (wg, (inv + inv.transpose()) * 0.5)
                 }
                 None => (Mat7x4::zeros(), Mat4::zeros()),
             };
@@ -619,7 +737,7 @@ impl<'m> Integrator<'m> {
                 b2: khat_inv * a2,
                 b3: khat_inv * a3,
                 wg,
-                pg,
+                pg_inv,
             }));
         }
         self.patterns[p].as_deref().expect("pattern just built")
@@ -888,15 +1006,7 @@ impl<'m> Integrator<'m> {
                     }
                     pattern = self.contact_pattern(&loads);
                     if self.nonlinear.is_some() {
-                        let it = &mut self.iterations;
-                        it.steps += 1;
-                        it.iterations += u64::from(step_iterations);
-                        it.max_iterations_per_step =
-                            it.max_iterations_per_step.max(step_iterations);
-                        if !step_converged {
-                            it.unconverged_steps += 1;
-                            it.first_unconverged_step.get_or_insert(step);
-                        }
+                        self.count_iterations(step, step_iterations, step_converged);
                     }
                 }
                 Scheme::Rk4 => {
@@ -1015,9 +1125,7 @@ impl<'m> Integrator<'m> {
         let wheels = Corners::from_fn(|w| {
             let i = w.index();
             let r = wheel_row(w);
-            let c = &self.model.corners[w];
-            let body_corner = q[0] + c.y_m * q[1] - c.x_m * q[2];
-            let compression_rate = v[r] - (v[0] + c.y_m * v[1] - c.x_m * v[2]);
+            let (body_corner, compression_rate) = self.corner_motion(w, q, v);
             let total = match self.options.contact {
                 Contact::Linear => loads[i],
                 Contact::Unilateral => loads[i].max(0.0),
@@ -1074,38 +1182,98 @@ impl<'m> Integrator<'m> {
         let mut s = -(gt * (q + v * h));
         let mut iterations = 0;
         let mut converged = false;
+        // The forces at the current iterate (those at the next are the next iteration's and,
+        // at the end, the result's: each evaluated once).
+        let mut f = nl.forces(&s, &(s * rate + sd_offset), rate);
+        let s0_inv = pat.pg_inv * s0;
         while iterations < NEWTON_MAX_ITERATIONS {
             iterations += 1;
-            let f = nl.forces(&s, &(s * rate + sd_offset), rate);
-            // N(x) ≈ N(s) + D (x − s): (I + P D) x = s⁰ − P (N(s) − D s).
-            let jac = Mat4::identity() + pat.pg * Mat4::from_diagonal(&f.slope);
-            let rhs = s0 - pat.pg * (f.total - f.slope.component_mul(&s));
-            let Some(next) = jac.lu().solve(&rhs) else {
+            // N(x) ≈ N(s) + D (x − s): (I + P D) x = s⁰ − P (N(s) − D s), solved in its
+            // symmetric form (P⁻¹ + D) x = P⁻¹ s⁰ − (N(s) − D s) (positive definite: D ≥ 0).
+            let mut m = pat.pg_inv;
+            for i in 0..4 {
+                m[(i, i)] += f.slope[i];
+            }
+            let rhs = s0_inv - (f.total - f.slope.component_mul(&s));
+            let Some(next) = solve_spd4(&m, &rhs) else {
                 break;
             };
             let change = (next - s).amax();
             s = next;
             let at = nl.forces(&s, &(s * rate + sd_offset), rate);
-            if at.segments == f.segments || change <= NEWTON_TOLERANCE_M {
+            let same_segments = at.segments == f.segments;
+            f = at;
+            if same_segments || change <= NEWTON_TOLERANCE_M {
                 converged = true;
                 break;
             }
         }
-        let n = nl.forces(&s, &(s * rate + sd_offset), rate).total;
-        (u_lin + pat.wg * n, iterations, converged)
+        // A failed solve leaves `f` at the last iterate `s`, as the loop found it.
+        (u_lin + pat.wg * f.total, iterations, converged)
+    }
+
+    /// The element forces at a state (compressions and their rates from q and v).
+    #[inline]
+    fn element_forces(nl: &Nonlinear, q: &Vec7, v: &Vec7) -> CornerForces {
+        let s = -(nl.g.transpose() * q);
+        let sd = -(nl.g.transpose() * v);
+        nl.forces(&s, &sd, 0.0)
     }
 
     /// Adds the nonlinear element forces at a sample's state to its wheels (out of line: the
     /// linear path does not need it).
     #[inline(never)]
     fn add_element_forces(wheels: &mut Corners<WheelState>, nl: &Nonlinear, q: &Vec7, v: &Vec7) {
-        let s = -(nl.g.transpose() * q);
-        let sd = -(nl.g.transpose() * v);
-        let f = nl.forces(&s, &sd, 0.0);
+        let f = Self::element_forces(nl, q, v);
         for (i, w) in wheels.0.iter_mut().enumerate() {
             w.damper_force_n += f.damper[i];
             w.bump_stop_force_n = f.bump[i];
             w.rebound_stop_force_n = f.rebound[i];
+        }
+    }
+
+    /// What the suspension-element statistics take from a state: the values the sample's
+    /// wheels carry with the element forces (as [`Integrator::emit`] hands them to the
+    /// observers), for the fast path, which builds no sample otherwise.
+    #[inline(never)]
+    fn element_points(&self, q: &Vec7, v: &Vec7) -> crate::stats::ElementPoints {
+        let mut p = crate::stats::ElementPoints::default();
+        for w in Wheel::ALL {
+            let i = w.index();
+            let (body_corner, compression_rate) = self.corner_motion(w, q, v);
+            p.suspension_travel_m[i] = body_corner - q[wheel_row(w)];
+            p.damper_force_n[i] = self.damper_rate[i] * compression_rate;
+        }
+        if let Some(nl) = &self.nonlinear {
+            let f = Self::element_forces(nl, q, v);
+            for i in 0..4 {
+                p.damper_force_n[i] += f.damper[i];
+                p.bump_stop_force_n[i] = f.bump[i];
+                p.rebound_stop_force_n[i] = f.rebound[i];
+            }
+        }
+        p
+    }
+
+    /// A corner's body displacement (heave + y·roll − x·pitch) and compression rate
+    /// (wheel − body corner velocity).
+    #[inline]
+    fn corner_motion(&self, w: Wheel, q: &Vec7, v: &Vec7) -> (f64, f64) {
+        let (r, c) = (wheel_row(w), &self.model.corners[w]);
+        let body_corner = q[0] + c.y_m * q[1] - c.x_m * q[2];
+        (body_corner, v[r] - (v[0] + c.y_m * v[1] - c.x_m * v[2]))
+    }
+
+    /// Counts one Newmark step's iteration on the nonlinear forces (`iterations` Newton
+    /// iterations over its contact-pattern passes; `converged` if every pass converged).
+    fn count_iterations(&mut self, step: u64, iterations: u32, converged: bool) {
+        let it = &mut self.iterations;
+        it.steps += 1;
+        it.iterations += u64::from(iterations);
+        it.max_iterations_per_step = it.max_iterations_per_step.max(iterations);
+        if !converged {
+            it.unconverged_steps += 1;
+            it.first_unconverged_step.get_or_insert(step);
         }
     }
 
@@ -1125,5 +1293,33 @@ impl<'m> Integrator<'m> {
     /// The options in force.
     pub fn options(&self) -> &SolverOptions {
         &self.options
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The unrolled L D Lᵀ solve against nalgebra's LU on symmetric positive definite systems
+    /// of the kind Newton's iteration builds (P⁻¹ large, D ≥ 0 on the diagonal, up to 10⁷
+    /// apart), and a matrix that is not positive definite refused.
+    #[test]
+    fn spd_solve_matches_lu_and_refuses_indefinite_matrices() {
+        let a = Mat4::from_fn(|i, j| ((i * 7 + j * 3) % 5) as f64 - 2.0);
+        let p_inv = a * a.transpose() * 1e8 + Mat4::identity() * 3e8;
+        for slopes in [[0.0; 4], [1e4, 0.0, 5e6, 2e2], [3e7; 4]] {
+            let mut m = p_inv;
+            for (i, s) in slopes.iter().enumerate() {
+                m[(i, i)] += s;
+            }
+            let b = Vec4::new(0.01, -0.02, 0.005, 0.3);
+            let x = solve_spd4(&m, &b).expect("positive definite");
+            let want = m.lu().solve(&b).unwrap();
+            assert!((x - want).amax() <= 1e-14 * want.amax(), "{x} {want}");
+            assert!((m * x - b).amax() <= 1e-14 * b.amax());
+        }
+        let indefinite = Mat4::from_diagonal(&Vec4::new(1.0, -1.0, 1.0, 1.0));
+        assert!(solve_spd4(&indefinite, &Vec4::repeat(1.0)).is_none());
+        assert!(solve_spd4(&(Mat4::identity() * f64::NAN), &Vec4::repeat(1.0)).is_none());
     }
 }

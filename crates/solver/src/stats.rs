@@ -316,6 +316,41 @@ impl DriveStatistics {
     }
 }
 
+/// What the suspension-element statistics take from the four wheels of an evaluated sample.
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct ElementPoints {
+    pub bump_stop_force_n: [f64; 4],
+    pub rebound_stop_force_n: [f64; 4],
+    /// The whole damper force (linear and curve parts), N.
+    pub damper_force_n: [f64; 4],
+    pub suspension_travel_m: [f64; 4],
+}
+
+impl DriveStatistics {
+    /// Accumulates the suspension-element statistics of one evaluated step (after
+    /// [`DriveStatistics::accumulate`] returned `true`); [`Observer::observe`] and the fast
+    /// Newmark path both call it.
+    #[inline]
+    pub(crate) fn accumulate_elements(&mut self, p: &ElementPoints) {
+        for (i, e) in self.wheels.susp.iter_mut().enumerate() {
+            let (bump, rebound) = (p.bump_stop_force_n[i], p.rebound_stop_force_n[i]);
+            if bump > 0.0 {
+                e.bump_steps += 1;
+                e.bump_peak = e.bump_peak.max(bump);
+            }
+            if rebound > 0.0 {
+                e.rebound_steps += 1;
+                e.rebound_peak = e.rebound_peak.max(rebound);
+            }
+            let (travel, damper) = (p.suspension_travel_m[i], p.damper_force_n[i]);
+            e.compression_max = e.compression_max.max(-travel);
+            e.extension_max = e.extension_max.max(travel);
+            e.damper_comp_max = e.damper_comp_max.max(damper);
+            e.damper_reb_max = e.damper_reb_max.max(-damper);
+        }
+    }
+}
+
 impl Observer for DriveStatistics {
     #[inline]
     fn observe(&mut self, s: &StepSample) -> Result<Flow, ObserverError> {
@@ -339,20 +374,13 @@ impl Observer for DriveStatistics {
             &points,
         );
         if evaluated && self.suspension {
-            for (e, ws) in self.wheels.susp.iter_mut().zip(&s.wheels.0) {
-                if ws.bump_stop_force_n > 0.0 {
-                    e.bump_steps += 1;
-                    e.bump_peak = e.bump_peak.max(ws.bump_stop_force_n);
-                }
-                if ws.rebound_stop_force_n > 0.0 {
-                    e.rebound_steps += 1;
-                    e.rebound_peak = e.rebound_peak.max(ws.rebound_stop_force_n);
-                }
-                e.compression_max = e.compression_max.max(-ws.suspension_travel_m);
-                e.extension_max = e.extension_max.max(ws.suspension_travel_m);
-                e.damper_comp_max = e.damper_comp_max.max(ws.damper_force_n);
-                e.damper_reb_max = e.damper_reb_max.max(-ws.damper_force_n);
-            }
+            let e = ElementPoints {
+                bump_stop_force_n: w.map(|w| w.bump_stop_force_n),
+                rebound_stop_force_n: w.map(|w| w.rebound_stop_force_n),
+                damper_force_n: w.map(|w| w.damper_force_n),
+                suspension_travel_m: points.suspension_travel_m,
+            };
+            self.accumulate_elements(&e);
         }
         Ok(Flow::Continue)
     }

@@ -11,11 +11,13 @@
 //! and the statistics (DLC, dynamic-load RMS, minimum load, lift-off fraction, travel, RMS and
 //! Wk-weighted RMS accelerations, VDV) within 1e-12 relative.
 
-use ridesim_model::{Corners, Model, ModelOptions, Wheel, WheelInput, paper_vehicle};
+use ridesim_model::{
+    Corners, Model, ModelOptions, Wheel, WheelInput, builtin_vehicle, paper_vehicle,
+};
 use ridesim_road::{Iso8608Class, RoadSpec, WheelInputs, generate};
 use ridesim_solver::{
-    Contact, DriveStatistics, DriveSummary, Flow, InitialState, Integrator, NoSamples, Observer,
-    ObserverError, SolverOptions, StepSample,
+    Contact, DriveStatistics, DriveSummary, Flow, InitialState, Integrator, IterationStats,
+    NoSamples, Observer, ObserverError, SolverOptions, StepSample,
 };
 
 const DT: f64 = 1e-3;
@@ -56,6 +58,20 @@ fn drive(
     keep: bool,
     avx512: bool,
 ) -> (DriveSummary, Vec<StepSample>) {
+    let (summary, samples, _) = drive_counted(model, inputs, contact, speed, fast, keep, avx512);
+    (summary, samples)
+}
+
+/// [`drive`], with the Newton iteration's counts (a model with nonlinear elements).
+fn drive_counted(
+    model: &Model,
+    inputs: &[Corners<WheelInput>],
+    contact: Contact,
+    speed: f64,
+    fast: bool,
+    keep: bool,
+    avx512: bool,
+) -> (DriveSummary, Vec<StepSample>, Option<IterationStats>) {
     let opts = SolverOptions {
         contact,
         dt_s: DT,
@@ -65,7 +81,8 @@ fn drive(
         .unwrap()
         .with_fast_path(fast)
         .with_avx512(avx512);
-    let mut stats = DriveStatistics::new(DT, 2.0, model.static_tire_load_n);
+    let mut stats = DriveStatistics::new(DT, 2.0, model.static_tire_load_n)
+        .with_suspension_elements(model.has_nonlinear_elements());
     let steps = inputs.len() as u64 - 1;
     let mut it = inputs.iter().copied();
     let mut samples = Keep(Vec::new());
@@ -81,7 +98,7 @@ fn drive(
         )
         .unwrap();
     assert_eq!(done, steps);
-    (stats.summary(), samples.0)
+    (stats.summary(), samples.0, integ.iteration_stats())
 }
 
 fn close(what: &str, a: f64, b: f64, scale: f64) {
@@ -237,6 +254,119 @@ fn fast_path_equals_the_general_path_class_e_unilateral_with_lift_off() {
         .map(|&w| s.wheel(w).lift_off_fraction)
         .fold(0.0, f64::max);
     assert!(lift > 0.01, "lift-off fraction {lift}");
+}
+
+/// With nonlinear suspension elements (the `sedan-nonlinear` preset: damper curves, bump and
+/// rebound stops) on a class D road at 90 km/h with unilateral contact, where the bump stops
+/// engage: the fast path (each pass's linear solve corrected by the general path's Newton
+/// iteration) against the general path — samples with their element forces, the statistics
+/// with the suspension-element summary, and the iteration counts.
+#[test]
+fn fast_path_equals_the_general_path_with_nonlinear_elements() {
+    let model = Model::new(
+        &builtin_vehicle("sedan-nonlinear").unwrap(),
+        ModelOptions::default(),
+    )
+    .unwrap();
+    assert!(model.has_nonlinear_elements());
+    let (speed, steps) = (25.0, 12_000);
+    let inputs = road(&model, Iso8608Class::D, speed, steps);
+    let run = |fast, keep, avx512| {
+        drive_counted(
+            &model,
+            &inputs,
+            Contact::Unilateral,
+            speed,
+            fast,
+            keep,
+            avx512,
+        )
+    };
+    let (fast, fast_samples, fast_it) = run(true, true, true);
+    let (general, general_samples, general_it) = run(false, true, false);
+    compare_samples(&fast_samples, &general_samples);
+    compare_summaries(&fast, &general);
+    type Get = fn(&StepSample, usize) -> f64;
+    let forces: [(&str, Get); 3] = [
+        ("damper force", |s, i| s.wheels.0[i].damper_force_n),
+        ("bump-stop force", |s, i| s.wheels.0[i].bump_stop_force_n),
+        ("rebound-stop force", |s, i| {
+            s.wheels.0[i].rebound_stop_force_n
+        }),
+    ];
+    for (name, get) in forces {
+        for i in 0..4 {
+            let scale = general_samples
+                .iter()
+                .map(|s| get(s, i).abs())
+                .fold(0.0, f64::max);
+            for (f, g) in fast_samples.iter().zip(&general_samples) {
+                close_to(name, get(f, i), get(g, i), scale.max(1.0), SAMPLE_TOL);
+            }
+        }
+    }
+    let mut bump_contact = 0.0_f64;
+    for w in Wheel::ALL {
+        let f = fast
+            .wheel(w)
+            .suspension_elements
+            .as_ref()
+            .expect("elements");
+        let g = general
+            .wheel(w)
+            .suspension_elements
+            .as_ref()
+            .expect("elements");
+        let peak = g.bump_stop_peak_force_n.max(1.0);
+        close_to(
+            "bump peak",
+            f.bump_stop_peak_force_n,
+            g.bump_stop_peak_force_n,
+            peak,
+            SAMPLE_TOL,
+        );
+        let peak = g.rebound_stop_peak_force_n.max(1.0);
+        let (fr, gr) = (f.rebound_stop_peak_force_n, g.rebound_stop_peak_force_n);
+        close_to("rebound peak", fr, gr, peak, SAMPLE_TOL);
+        assert_eq!(f.bump_stop_contact_s, g.bump_stop_contact_s);
+        assert_eq!(f.rebound_stop_contact_s, g.rebound_stop_contact_s);
+        let travel = g.peak_compression_m.max(g.peak_extension_m);
+        close_to(
+            "compression",
+            f.peak_compression_m,
+            g.peak_compression_m,
+            travel,
+            SAMPLE_TOL,
+        );
+        close_to(
+            "extension",
+            f.peak_extension_m,
+            g.peak_extension_m,
+            travel,
+            SAMPLE_TOL,
+        );
+        let damper = g
+            .damper_peak_compression_force_n
+            .max(g.damper_peak_rebound_force_n);
+        let (fc, gc) = (
+            f.damper_peak_compression_force_n,
+            g.damper_peak_compression_force_n,
+        );
+        close_to("damper compression peak", fc, gc, damper, SAMPLE_TOL);
+        let (fr, gr) = (f.damper_peak_rebound_force_n, g.damper_peak_rebound_force_n);
+        close_to("damper rebound peak", fr, gr, damper, SAMPLE_TOL);
+        bump_contact = bump_contact.max(g.bump_stop_contact_s);
+    }
+    // The case exercises the stops, and Newton's iteration ran in both paths alike.
+    assert!(bump_contact > 0.0, "no bump-stop contact");
+    let (f, g) = (fast_it.expect("counts"), general_it.expect("counts"));
+    assert_eq!((f.steps, f.unconverged_steps), (g.steps, 0));
+    assert_eq!(f.steps, steps);
+    let (fi, gi) = (f.iterations as f64, g.iterations as f64);
+    assert!((fi - gi).abs() <= 1e-3 * gi, "iterations {fi} against {gi}");
+    // The AVX2 build: the same bits; and without samples for the observer, the same statistics.
+    let (avx2, _, _) = run(true, false, false);
+    assert_eq!(avx2, fast);
 }
 
 /// The Wk filter's wavefront (its four sections one step apart in the fast path's lanes)

@@ -1,7 +1,7 @@
 //! The fast Newmark path of [`Integrator::run_with_statistics`]: the same scheme, contact
 //! patterns, road-node handling and statistics as [`Integrator::run`] with the drive
-//! statistics observer, for a model without nonlinear suspension elements, in a loop built for
-//! the machine (x86-64 with AVX2 and FMA, detected at run time; elsewhere the general path):
+//! statistics observer, in a loop built for the machine (x86-64 with AVX2 and FMA, detected at
+//! run time; elsewhere the general path):
 //!
 //! - the state lives in six 4-lane registers (q, v, a, each as body = heave, roll, pitch, 0
 //!   and wheels = FL, FR, RL, RR); the step's one dense product `u₁ = W f + B₁ q + B₂ v + B₃ a`
@@ -15,7 +15,11 @@
 //!   four lanes, and the ISO 2631 Wk filter's four sections run as a wavefront in the four
 //!   lanes (section L on the sample of L steps before: one section deep per step); no
 //!   [`crate::StepSample`] is built, and other observers get samples only at the steps their
-//!   [`crate::Observer::sample_every`] asks for.
+//!   [`crate::Observer::sample_every`] asks for;
+//! - with nonlinear suspension elements, each contact-pattern pass's linear solve is corrected
+//!   by the general path's Newton iteration (`Integrator::newton`, the same code, on the state
+//!   spilled from the lanes) and the suspension-element statistics are taken from the general
+//!   path's sample of the step: the rest of the step stays in the lanes.
 //!
 //! The product's summation order and fused roundings change results in the last bits (the
 //! tests `fast_path.rs` bound them against the general path: statistics within 1e-12
@@ -46,8 +50,8 @@ pub(super) fn has_avx512() -> bool {
 
 impl Integrator<'_> {
     /// Runs a drive like [`Integrator::run`] with `stats` and `observer` as the observers
-    /// (statistics first), on the fast path where it applies (Newmark, no nonlinear
-    /// suspension element, `stats` without suspension-element statistics; the module docs):
+    /// (statistics first), on the fast path where it applies (Newmark on x86-64 with AVX2 and
+    /// FMA, with or without nonlinear suspension elements; the module docs):
     /// the same results to the last bits (1e-12 relative in the tests), the same
     /// statistics, several times faster. `observer` sees the samples its
     /// [`Observer::sample_every`] asks for (every sample, by default). Elsewhere it is
@@ -64,10 +68,7 @@ impl Integrator<'_> {
         stats: &mut DriveStatistics,
         observer: &mut dyn Observer,
     ) -> SolverResult<u64> {
-        let fast = self.fast_path
-            && self.nonlinear.is_none()
-            && !stats.suspension_elements()
-            && matches!(self.options.scheme, Scheme::Newmark { .. });
+        let fast = self.fast_path && matches!(self.options.scheme, Scheme::Newmark { .. });
         if !fast {
             return self.run(
                 inputs,
@@ -658,6 +659,12 @@ mod avx2 {
                     .collect();
 
                 let all_in_contact = &fast[ALL_IN_CONTACT];
+                // Nonlinear suspension elements: each pass's linear solve is corrected by the
+                // general path's Newton iteration (`Integrator::newton`, on the state spilled
+                // from the lanes), and the element statistics come from the general path's
+                // sample of the step.
+                let nonlinear = me.nonlinear.is_some();
+                let elements = stats.suspension_elements();
                 let first = inputs
                     .next()
                     .ok_or(SolverError::InputExhausted { step: 0, steps })?;
@@ -684,6 +691,9 @@ mod avx2 {
                 let zero = _mm256_setzero_pd();
                 let mut acc = Acc::load(me, &corner_xy, stats);
                 acc.take(0, q, a, loads, zero, zero);
+                if elements && acc.settle_steps == 0 {
+                    stats.accumulate_elements(&me.element_points(&q0, &v0));
+                }
                 if every != 0
                     && me.emit(
                         0,
@@ -799,16 +809,25 @@ mod avx2 {
                         let mut p = pattern;
                         let mut consistent = false;
                         let mut pass = 0;
+                        let (mut step_iterations, mut step_converged) = (0u32, true);
                         let (u1, v1, a1, l1) = loop {
                             // All wheels in contact, the usual case, by a branch on the
                             // pattern rather than by its value: the branch is predicted, so the
                             // step's matrix and force do not wait for the last step's loads.
-                            let u1 = if p == ALL_IN_CONTACT {
+                            let mut u1 = if p == ALL_IN_CONTACT {
                                 product(all_in_contact, contact_force, q, v, a)
                             } else {
                                 let f = _mm256_blendv_pd(neg_st, contact_force, masks[p]);
                                 product(&fast[p], f, q, v, a)
                             };
+                            if nonlinear {
+                                let pat = me.patterns[p].as_deref().expect("pattern built");
+                                let state = (&q.to7(), &v.to7(), &a.to7());
+                                let (u, n, ok) = me.newton(pat, u1.to7(), state, (gamma, beta));
+                                u1 = S::from7(&u);
+                                step_iterations += n;
+                                step_converged &= ok;
+                            }
                             let (a1, v1) = nm.update(u1, q, parts);
                             let l1 = _mm256_add_pd(
                                 _mm256_add_pd(st, _mm256_mul_pd(kt, _mm256_sub_pd(y1v, u1.w))),
@@ -842,6 +861,9 @@ mod avx2 {
                             a = S::from7(&acc);
                             loads = vec(l.into());
                             pattern = pattern_of(loads);
+                        }
+                        if nonlinear {
+                            me.count_iterations(step, step_iterations, step_converged);
                         }
                         y = y1;
                         yd = yd1;
@@ -880,6 +902,9 @@ mod avx2 {
                             }
                         };
                         acc.take(step, q, a, loads, jump, jump_at);
+                        if elements && step >= acc.settle_steps {
+                            stats.accumulate_elements(&me.element_points(&q.to7(), &v.to7()));
+                        }
                         if every != 0 && step.is_multiple_of(every) {
                             match me.emit(
                                 step,
