@@ -402,7 +402,9 @@ fn solve_spd4(m: &Mat4, b: &Vec4) -> Option<Vec4> {
         for k in 0..j {
             dj -= l[j][k] * l[j][k] * d[k];
         }
-        if dj.is_nan() || dj <= 0.0 {
+        // Not positive, or not finite (a curve segment steep enough for its slope to
+        // overflow): refused, as the LU of a non-finite matrix gave no solution.
+        if !dj.is_finite() || dj <= 0.0 {
             return None;
         }
         d[j] = dj;
@@ -722,11 +724,15 @@ impl<'m> Integrator<'m> {
                     let wg = khat_inv * nl.g;
                     let pg = nl.g.transpose() * wg;
                     // P is symmetric positive definite (K̂ is, and the geometry vectors are
-                    // independent: each moves its own wheel); its inverse symmetrised.
+                    // independent: each moves its own wheel); symmetrised before its Cholesky
+                    // factor (which reads one triangle), its inverse symmetrised too. Should
+                    // rounding make it indefinite, the inverse is NaN: every Newton solve then
+                    // fails and the steps are counted unconverged, as a singular LU was.
+                    let pg = (pg + pg.transpose()) * 0.5;
                     let inv = pg
                         .cholesky()
                         .map(|c| c.inverse())
-                        .expect("P = Gᵀ K̂⁻¹ G is positive definite");
+                        .unwrap_or_else(|| Mat4::repeat(f64::NAN));
                     (wg, (inv + inv.transpose()) * 0.5)
                 }
                 None => (Mat7x4::zeros(), Mat4::zeros()),
@@ -1321,5 +1327,8 @@ mod tests {
         let indefinite = Mat4::from_diagonal(&Vec4::new(1.0, -1.0, 1.0, 1.0));
         assert!(solve_spd4(&indefinite, &Vec4::repeat(1.0)).is_none());
         assert!(solve_spd4(&(Mat4::identity() * f64::NAN), &Vec4::repeat(1.0)).is_none());
+        let mut steep = Mat4::identity();
+        steep[(2, 2)] = f64::INFINITY;
+        assert!(solve_spd4(&steep, &Vec4::repeat(1.0)).is_none());
     }
 }

@@ -39,6 +39,19 @@ impl Observer for Keep {
     }
 }
 
+/// Stops the drive at a step (and asks for every sample).
+struct StopAt(u64);
+
+impl Observer for StopAt {
+    fn observe(&mut self, s: &StepSample) -> Result<Flow, ObserverError> {
+        Ok(if s.step == self.0 {
+            Flow::Stop
+        } else {
+            Flow::Continue
+        })
+    }
+}
+
 fn road(model: &Model, class: Iso8608Class, speed: f64, steps: u64) -> Vec<Corners<WheelInput>> {
     let mut spec = RoadSpec::class_preset(class);
     spec.seed = 7;
@@ -58,20 +71,45 @@ fn drive(
     keep: bool,
     avx512: bool,
 ) -> (DriveSummary, Vec<StepSample>) {
-    let (summary, samples, _) = drive_counted(model, inputs, contact, speed, fast, keep, avx512);
+    let how = How {
+        fast,
+        keep,
+        avx512,
+        settle_s: 2.0,
+        stop_at: None,
+    };
+    let (summary, samples, _) = drive_counted(model, inputs, contact, speed, how);
     (summary, samples)
 }
 
-/// [`drive`], with the Newton iteration's counts (a model with nonlinear elements).
+/// How [`drive_counted`] runs a drive.
+#[derive(Clone, Copy)]
+struct How {
+    fast: bool,
+    /// Keep every sample (an observer that asks for them all).
+    keep: bool,
+    avx512: bool,
+    settle_s: f64,
+    /// The observer stops the drive at this step.
+    stop_at: Option<u64>,
+}
+
+/// [`drive`], with the Newton iteration's counts (a model with nonlinear elements), the
+/// settling time and an observer that may stop the drive.
 fn drive_counted(
     model: &Model,
     inputs: &[Corners<WheelInput>],
     contact: Contact,
     speed: f64,
-    fast: bool,
-    keep: bool,
-    avx512: bool,
+    how: How,
 ) -> (DriveSummary, Vec<StepSample>, Option<IterationStats>) {
+    let How {
+        fast,
+        keep,
+        avx512,
+        settle_s,
+        stop_at,
+    } = how;
     let opts = SolverOptions {
         contact,
         dt_s: DT,
@@ -81,12 +119,17 @@ fn drive_counted(
         .unwrap()
         .with_fast_path(fast)
         .with_avx512(avx512);
-    let mut stats = DriveStatistics::new(DT, 2.0, model.static_tire_load_n)
+    let mut stats = DriveStatistics::new(DT, settle_s, model.static_tire_load_n)
         .with_suspension_elements(model.has_nonlinear_elements());
     let steps = inputs.len() as u64 - 1;
     let mut it = inputs.iter().copied();
     let mut samples = Keep(Vec::new());
-    let observer: &mut dyn Observer = if keep { &mut samples } else { &mut NoSamples };
+    let mut stop = StopAt(stop_at.unwrap_or(u64::MAX));
+    let observer: &mut dyn Observer = match (keep, stop_at) {
+        (_, Some(_)) => &mut stop,
+        (true, None) => &mut samples,
+        (false, None) => &mut NoSamples,
+    };
     let done = integ
         .run_with_statistics(
             &mut it,
@@ -97,7 +140,7 @@ fn drive_counted(
             observer,
         )
         .unwrap();
-    assert_eq!(done, steps);
+    assert_eq!(done, stop_at.unwrap_or(steps));
     (stats.summary(), samples.0, integ.iteration_stats())
 }
 
@@ -271,19 +314,33 @@ fn fast_path_equals_the_general_path_with_nonlinear_elements() {
     assert!(model.has_nonlinear_elements());
     let (speed, steps) = (25.0, 12_000);
     let inputs = road(&model, Iso8608Class::D, speed, steps);
-    let run = |fast, keep, avx512| {
-        drive_counted(
-            &model,
-            &inputs,
-            Contact::Unilateral,
-            speed,
+    let run = |fast, keep, avx512, settle_s, stop_at| {
+        let how = How {
             fast,
             keep,
             avx512,
-        )
+            settle_s,
+            stop_at,
+        };
+        drive_counted(&model, &inputs, Contact::Unilateral, speed, how)
     };
-    let (fast, fast_samples, fast_it) = run(true, true, true);
-    let (general, general_samples, general_it) = run(false, true, false);
+    let (fast, fast_samples, fast_it) = run(true, true, true, 2.0, None);
+    let (general, general_samples, general_it) = run(false, true, false, 2.0, None);
+    // The fast path did run (where the CPU has AVX2 and FMA): its product's summation order
+    // shows in the last bits of some sample.
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+        let bits = |v: &[StepSample]| {
+            v.iter()
+                .map(|s| s.body.heave_m.to_bits())
+                .collect::<Vec<_>>()
+        };
+        assert_ne!(
+            bits(&fast_samples),
+            bits(&general_samples),
+            "the general path ran twice"
+        );
+    }
     compare_samples(&fast_samples, &general_samples);
     compare_summaries(&fast, &general);
     type Get = fn(&StepSample, usize) -> f64;
@@ -359,14 +416,58 @@ fn fast_path_equals_the_general_path_with_nonlinear_elements() {
     }
     // The case exercises the stops, and Newton's iteration ran in both paths alike.
     assert!(bump_contact > 0.0, "no bump-stop contact");
+    let lift = Wheel::ALL.map(|w| general.wheel(w).lift_off_fraction);
+    assert!(lift.iter().any(|&l| l > 0.0), "no lift-off: {lift:?}");
+    // Every count of Newton's iteration equal (steps, iterations, the most in a step, none
+    // unconverged).
     let (f, g) = (fast_it.expect("counts"), general_it.expect("counts"));
-    assert_eq!((f.steps, f.unconverged_steps), (g.steps, 0));
-    assert_eq!(f.steps, steps);
-    let (fi, gi) = (f.iterations as f64, g.iterations as f64);
-    assert!((fi - gi).abs() <= 1e-3 * gi, "iterations {fi} against {gi}");
+    assert_eq!(f, g);
+    assert_eq!((f.steps, f.unconverged_steps), (steps, 0));
+    assert!(f.max_iterations_per_step > 2 && f.iterations > steps);
     // The AVX2 build: the same bits; and without samples for the observer, the same statistics.
-    let (avx2, _, _) = run(true, false, false);
+    let (avx2, _, _) = run(true, false, false, 2.0, None);
     assert_eq!(avx2, fast);
+    // No settling (step 0 evaluated, its element statistics included), the settling time
+    // ending exactly at the step of FL's largest compression (counted only if the first
+    // evaluated step is), and a drive stopped by its observer partway: as the general path.
+    let peak_step = general_samples
+        .iter()
+        .max_by(|x, y| {
+            let c = |s: &StepSample| -s.wheels.0[0].suspension_travel_m;
+            c(x).total_cmp(&c(y))
+        })
+        .unwrap()
+        .step;
+    assert!(peak_step > 0);
+    let at_peak = (peak_step as f64 - 0.5) * DT;
+    for (settle_s, stop_at) in [(0.0, None), (at_peak, None), (2.0, Some(7_500))] {
+        let (f, _, fi) = run(true, false, true, settle_s, stop_at);
+        let (g, _, gi) = run(false, false, false, settle_s, stop_at);
+        compare_summaries(&f, &g);
+        assert_eq!(fi, gi, "settle {settle_s} s, stop at {stop_at:?}");
+        for w in Wheel::ALL {
+            let (fe, ge) = (
+                f.wheel(w).suspension_elements.unwrap(),
+                g.wheel(w).suspension_elements.unwrap(),
+            );
+            assert_eq!(fe.bump_stop_contact_s, ge.bump_stop_contact_s);
+            let scale = ge.peak_compression_m.max(ge.peak_extension_m);
+            close_to(
+                "compression",
+                fe.peak_compression_m,
+                ge.peak_compression_m,
+                scale,
+                SAMPLE_TOL,
+            );
+            close_to(
+                "extension",
+                fe.peak_extension_m,
+                ge.peak_extension_m,
+                scale,
+                SAMPLE_TOL,
+            );
+        }
+    }
 }
 
 /// The Wk filter's wavefront (its four sections one step apart in the fast path's lanes)

@@ -18,8 +18,9 @@
 //!   [`crate::Observer::sample_every`] asks for;
 //! - with nonlinear suspension elements, each contact-pattern pass's linear solve is corrected
 //!   by the general path's Newton iteration (`Integrator::newton`, the same code, on the state
-//!   spilled from the lanes) and the suspension-element statistics are taken from the general
-//!   path's sample of the step: the rest of the step stays in the lanes.
+//!   spilled from the lanes) and the suspension-element statistics are taken from the step's
+//!   state (`Integrator::element_points`: the values the general path's sample carries): the
+//!   rest of the step stays in the lanes.
 //!
 //! The product's summation order and fused roundings change results in the last bits (the
 //! tests `fast_path.rs` bound them against the general path: statistics within 1e-12
@@ -661,8 +662,8 @@ mod avx2 {
                 let all_in_contact = &fast[ALL_IN_CONTACT];
                 // Nonlinear suspension elements: each pass's linear solve is corrected by the
                 // general path's Newton iteration (`Integrator::newton`, on the state spilled
-                // from the lanes), and the element statistics come from the general path's
-                // sample of the step.
+                // from the lanes), and the element statistics come from the step's state
+                // (`Integrator::element_points`).
                 let nonlinear = me.nonlinear.is_some();
                 let elements = stats.suspension_elements();
                 let first = inputs
