@@ -35,7 +35,7 @@
 //! of the linear solve, `s = s⁰ − P N(s)`, where ṡ is affine in s through the Newmark
 //! relations; Newton's method with the tangent slopes D = diag(∂N/∂s) ≥ 0 of the curves, each
 //! iteration's system (I + P D) x = s⁰ − P (N(s) − D s) solved in its symmetric form
-//! (P⁻¹ + D) x = P⁻¹ s⁰ − (N(s) − D s): positive definite, so a 4 × 4 Cholesky solve with no
+//! (P⁻¹ + D) x = P⁻¹ s⁰ − (N(s) − D s): positive definite, so a 4 × 4 L D Lᵀ solve with no
 //! pivoting (P⁻¹ once per contact pattern). The laws are piecewise
 //! linear, so an iterate whose curve segments are those of the linearisation it came from is
 //! the exact solution: the iteration stops there, or when the compressions change by at most

@@ -86,11 +86,24 @@ impl Integrator<'_> {
             // requires.
             #[allow(unsafe_code)]
             return unsafe {
-                if self.avx512 {
+                // The loop with the nonlinear elements' code, or without it (compiled out: the
+                // linear loop stays as tight as before it).
+                let elements = self.nonlinear.is_some() || stats.suspension_elements();
+                let (i, o) = (inputs, observer);
+                match (self.avx512, elements) {
                     // SAFETY: and AVX-512F and VL (`self.avx512` only where detected).
-                    avx2::run_avx512(self, inputs, steps, initial, speed_m_per_s, stats, observer)
-                } else {
-                    avx2::run(self, inputs, steps, initial, speed_m_per_s, stats, observer)
+                    (true, false) => {
+                        avx2::run_avx512::<false>(self, i, steps, initial, speed_m_per_s, stats, o)
+                    }
+                    (true, true) => {
+                        avx2::run_avx512::<true>(self, i, steps, initial, speed_m_per_s, stats, o)
+                    }
+                    (false, false) => {
+                        avx2::run::<false>(self, i, steps, initial, speed_m_per_s, stats, o)
+                    }
+                    (false, true) => {
+                        avx2::run::<true>(self, i, steps, initial, speed_m_per_s, stats, o)
+                    }
                 }
             };
         }
@@ -607,14 +620,34 @@ mod avx2 {
         }
     }
 
+    /// Newton's correction of a contact-pattern pass's linear solve `u1` (the general path's
+    /// `Integrator::newton` on the step-start state `start`), back in the lanes; with the
+    /// iterations it took and whether it converged. Out of line: in the loop, even untaken, the
+    /// call's spills cost the linear loop 6 %.
+    #[inline(never)]
+    fn newton(
+        me: &Integrator<'_>,
+        p: usize,
+        u1: S,
+        (q7, v7, a7): &(Vec7, Vec7, Vec7),
+        scheme: (f64, f64),
+    ) -> (S, u32, bool) {
+        let pat = me.patterns[p].as_deref().expect("pattern built");
+        let (u, n, ok) = me.newton(pat, u1.to7(), (q7, v7, a7), scheme);
+        (S::from7(&u), n, ok)
+    }
+
     /// Defines the integration loop `$name` compiled for `$features` (the same source for
     /// each instruction set; with AVX-512VL the loop has 32 vector registers instead of 16
-    /// and spills less).
+    /// and spills less). `NL`: whether the loop carries the nonlinear elements' code (Newton's
+    /// correction, the iteration counts, the element statistics); without it that code is
+    /// compiled out, which keeps the linear loop's registers and speed (with it in, even
+    /// untaken, the linear loop ran 20–25 % slower).
     macro_rules! define_run {
         ($name:ident, $features:tt) => {
             #[allow(clippy::too_many_arguments)]
             #[target_feature(enable = $features)]
-            pub(super) fn $name(
+            pub(super) fn $name<const NL: bool>(
                 me: &mut Integrator<'_>,
                 inputs: &mut dyn InputStream,
                 steps: u64,
@@ -664,8 +697,8 @@ mod avx2 {
                 // general path's Newton iteration (`Integrator::newton`, on the state spilled
                 // from the lanes), and the element statistics come from the step's state
                 // (`Integrator::element_points`).
-                let nonlinear = me.nonlinear.is_some();
-                let elements = stats.suspension_elements();
+                let nonlinear = NL && me.nonlinear.is_some();
+                let elements = NL && stats.suspension_elements();
                 let first = inputs
                     .next()
                     .ok_or(SolverError::InputExhausted { step: 0, steps })?;
@@ -807,6 +840,8 @@ mod avx2 {
                             Some(e) => _mm256_add_pd(road_force, e),
                             None => road_force,
                         };
+                        // The step-start state for Newton's iteration, spilled once a step.
+                        let start7 = nonlinear.then(|| (q.to7(), v.to7(), a.to7()));
                         let mut p = pattern;
                         let mut consistent = false;
                         let mut pass = 0;
@@ -815,20 +850,21 @@ mod avx2 {
                             // All wheels in contact, the usual case, by a branch on the
                             // pattern rather than by its value: the branch is predicted, so the
                             // step's matrix and force do not wait for the last step's loads.
-                            let mut u1 = if p == ALL_IN_CONTACT {
+                            let u1 = if p == ALL_IN_CONTACT {
                                 product(all_in_contact, contact_force, q, v, a)
                             } else {
                                 let f = _mm256_blendv_pd(neg_st, contact_force, masks[p]);
                                 product(&fast[p], f, q, v, a)
                             };
-                            if nonlinear {
-                                let pat = me.patterns[p].as_deref().expect("pattern built");
-                                let state = (&q.to7(), &v.to7(), &a.to7());
-                                let (u, n, ok) = me.newton(pat, u1.to7(), state, (gamma, beta));
-                                u1 = S::from7(&u);
-                                step_iterations += n;
-                                step_converged &= ok;
-                            }
+                            let u1 = match &start7 {
+                                Some(start) if NL => {
+                                    let (u, n, ok) = newton(me, p, u1, start, (gamma, beta));
+                                    step_iterations += n;
+                                    step_converged &= ok;
+                                    u
+                                }
+                                _ => u1,
+                            };
                             let (a1, v1) = nm.update(u1, q, parts);
                             let l1 = _mm256_add_pd(
                                 _mm256_add_pd(st, _mm256_mul_pd(kt, _mm256_sub_pd(y1v, u1.w))),
