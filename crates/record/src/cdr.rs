@@ -445,18 +445,7 @@ mod tests {
                 rebound_stop_force_n: v(22),
             }),
         };
-        let geometry =
-            crate::VehicleGeometry::passenger_car(ridesim_model::Corners::from_fn(|w| {
-                [1.0, if w.index() % 2 == 0 { 0.7 } else { -0.7 }]
-            }));
-        let road = crate::RoadSurface {
-            dx_m: 0.1,
-            start_x_m: 0.0,
-            left_m: vec![0.0; 4],
-            right_m: vec![0.0; 4],
-            left_y_m: 0.7,
-            right_y_m: -0.7,
-        };
+        let (geometry, road) = crate::frames::test_car();
         let decoded = |encoding: SignalEncoding| {
             let mut e = crate::MessageEncoder::new(geometry.clone(), road.clone())
                 .unwrap()

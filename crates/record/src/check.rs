@@ -26,6 +26,7 @@ use std::fs::File;
 use std::io::{self, Cursor, Read, Seek, SeekFrom};
 use std::path::Path;
 
+use crate::encoder::Topic;
 use crate::error::{RecordError, RecordResult};
 
 /// What [`check_file`] checks, one line per group (for reports).
@@ -1522,27 +1523,17 @@ impl State {
     }
 }
 
-/// The (schema name, message encoding) pairs a ridesim topic may have: its JSON Schema with
-/// JSON, and for the signal topics their CDR schemas with CDR (schema encodings are checked
-/// against the message encodings above).
-fn expected_schemas(topic: &str) -> Option<&'static [(&'static str, &'static str)]> {
-    use crate::cdr::{CDR_BODY_SCHEMA, CDR_WHEEL_ELEMENTS_SCHEMA, CDR_WHEEL_SCHEMA};
-    type Pairs = &'static [(&'static str, &'static str)];
-    const TF: Pairs = &[("foxglove.FrameTransforms", "json")];
-    const SCENE: Pairs = &[("foxglove.SceneUpdate", "json")];
-    const BODY: Pairs = &[("ridesim.Body", "json"), (CDR_BODY_SCHEMA, "cdr")];
-    const WHEEL: Pairs = &[
-        ("ridesim.Wheel", "json"),
-        (CDR_WHEEL_SCHEMA, "cdr"),
-        (CDR_WHEEL_ELEMENTS_SCHEMA, "cdr"),
-    ];
-    let (_, json) = crate::schemas::TOPICS.iter().find(|(t, _)| *t == topic)?;
-    Some(match *json {
-        "foxglove.FrameTransforms" => TF,
-        "foxglove.SceneUpdate" => SCENE,
-        "ridesim.Body" => BODY,
-        _ => WHEEL,
-    })
+/// The (schema name, message encoding) pairs a ridesim topic may have ([`Topic::schemas`]:
+/// its JSON Schema with JSON, and for the signal topics their CDR schemas with CDR; schema
+/// encodings are checked against the message encodings above). `None` for another topic.
+fn expected_schemas(topic: &str) -> Option<Vec<(&'static str, &'static str)>> {
+    let t = Topic::ALL.into_iter().find(|t| t.name() == topic)?;
+    Some(
+        t.schemas()
+            .iter()
+            .map(|s| (s.name, s.message_encoding))
+            .collect(),
+    )
 }
 
 /// Counts `null`s (what a NaN or ±Inf becomes in JSON) anywhere in a value.

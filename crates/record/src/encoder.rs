@@ -10,7 +10,10 @@ use crate::frames::{
     WheelFrame, transforms, wheel_frame,
 };
 use crate::json::{Json, Key, key};
-use crate::schemas::{TOPIC_BODY, TOPIC_SCENE, TOPIC_TF, TOPICS, wheel_topic};
+use crate::schemas::{
+    MESSAGE_ENCODING, SCHEMA_ENCODING, SCHEMAS, TOPIC_BODY, TOPIC_SCENE, TOPIC_TF, TOPICS,
+    wheel_topic,
+};
 use ridesim_model::{Corners, Wheel};
 
 /// A topic of a drive, in channel-id order ([`TOPICS`]).
@@ -60,6 +63,63 @@ impl Topic {
     pub const fn schema_name(self) -> &'static str {
         TOPICS[self.index()].1
     }
+
+    /// The schema and encodings the topic is written with when the signals are in `encoding`
+    /// (the wheels' CDR layout with the suspension elements' forces if `forces`): `/tf` and
+    /// `/scene` are JSON either way. The one mapping the recorder, the live view and the
+    /// checker use.
+    pub(crate) fn schema(self, encoding: SignalEncoding, forces: bool) -> TopicSchema {
+        let ros2 = |name| TopicSchema {
+            name,
+            schema_encoding: cdr::ROS2_SCHEMA_ENCODING,
+            text: cdr::schema_text(name).expect("every CDR schema is embedded"),
+            message_encoding: cdr::CDR_MESSAGE_ENCODING,
+        };
+        match (self, encoding) {
+            (Topic::Tf | Topic::Scene, _) | (_, SignalEncoding::Json) => {
+                let name = self.schema_name();
+                let (_, text) = SCHEMAS
+                    .iter()
+                    .find(|(n, _)| *n == name)
+                    .expect("every JSON Schema is embedded");
+                TopicSchema {
+                    name,
+                    schema_encoding: SCHEMA_ENCODING,
+                    text,
+                    message_encoding: MESSAGE_ENCODING,
+                }
+            }
+            (Topic::Body, SignalEncoding::Cdr) => ros2(cdr::CDR_BODY_SCHEMA),
+            (Topic::Wheel(_), SignalEncoding::Cdr) if forces => {
+                ros2(cdr::CDR_WHEEL_ELEMENTS_SCHEMA)
+            }
+            (Topic::Wheel(_), SignalEncoding::Cdr) => ros2(cdr::CDR_WHEEL_SCHEMA),
+        }
+    }
+
+    /// Every schema the topic may have in a ridesim file (each encoding, with and without the
+    /// forces), without repeats, JSON first.
+    pub(crate) fn schemas(self) -> Vec<TopicSchema> {
+        let mut all: Vec<TopicSchema> = Vec::new();
+        for encoding in [SignalEncoding::Json, SignalEncoding::Cdr] {
+            for forces in [false, true] {
+                let s = self.schema(encoding, forces);
+                if !all.contains(&s) {
+                    all.push(s);
+                }
+            }
+        }
+        all
+    }
+}
+
+/// A topic's schema (name, schema encoding, text) and message encoding ([`Topic::schema`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct TopicSchema {
+    pub(crate) name: &'static str,
+    pub(crate) schema_encoding: &'static str,
+    pub(crate) text: &'static str,
+    pub(crate) message_encoding: &'static str,
 }
 
 /// Road window of the `/scene` topic: the road from `ROAD_BEHIND_M` behind the start of the

@@ -315,6 +315,26 @@ pub(crate) fn transforms(g: &VehicleGeometry, p: &PoseFrame) -> (Transform, Corn
     )
 }
 
+/// A car (wheelbase 2.6 m, track 1.5 m) on 1 m of flat road, for the crate's unit tests.
+#[cfg(test)]
+pub(crate) fn test_car() -> (VehicleGeometry, RoadSurface) {
+    let geometry = VehicleGeometry::passenger_car(Corners::from_fn(|w| match w {
+        Wheel::FL => [1.2, 0.75],
+        Wheel::FR => [1.2, -0.75],
+        Wheel::RL => [-1.4, 0.75],
+        Wheel::RR => [-1.4, -0.75],
+    }));
+    let road = RoadSurface {
+        dx_m: 0.1,
+        start_x_m: 0.0,
+        left_m: vec![0.0; 10],
+        right_m: vec![0.0; 10],
+        left_y_m: 0.75,
+        right_y_m: -0.75,
+    };
+    (geometry, road)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

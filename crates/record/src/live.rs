@@ -11,10 +11,11 @@
 //! is given one. A client that subscribes to `/scene` gets the car and road window at the next
 //! `/tf` (the encoder re-sends it), so a viewer that connects mid-drive still sees the car.
 
+use crate::cdr::SignalEncoding;
 use crate::encoder::{MessageEncoder, Topic};
 use crate::error::{RecordError, RecordResult};
 use crate::frames::{BodyFrame, PoseFrame, RoadSurface, VehicleGeometry, WheelFrame};
-use crate::schemas::{MESSAGE_ENCODING, SCHEMA_ENCODING, SCHEMAS, TOPIC_SCENE};
+use crate::schemas::TOPIC_SCENE;
 use foxglove::websocket::{Capability, ChannelView, Client, ServerListener};
 use foxglove::{
     Context, FoxgloveError, PartialMetadata, RawChannel, Schema, WebSocketServerHandle,
@@ -135,14 +136,12 @@ impl LiveServer {
         let context = Context::new();
         let mut channels = Vec::with_capacity(Topic::ALL.len());
         for topic in Topic::ALL {
-            let (name, data) = SCHEMAS
-                .iter()
-                .find(|(name, _)| *name == topic.schema_name())
-                .expect("every topic's schema is embedded");
+            // The live view sends JSON (the encoder's default).
+            let s = topic.schema(SignalEncoding::Json, false);
             let channel = context
                 .channel_builder(topic.name())
-                .message_encoding(MESSAGE_ENCODING)
-                .schema(Schema::new(*name, SCHEMA_ENCODING, data.as_bytes()))
+                .message_encoding(s.message_encoding)
+                .schema(Schema::new(s.name, s.schema_encoding, s.text.as_bytes()))
                 .build_raw()
                 .map_err(live_error)?;
             channels.push(channel);
@@ -298,20 +297,7 @@ mod tests {
     fn a_busy_port_is_refused_in_words() {
         let taken = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
         let addr = taken.local_addr().unwrap().to_string();
-        let geometry = crate::VehicleGeometry::passenger_car(Corners::from_fn(|w| match w {
-            ridesim_model::Wheel::FL => [1.2, 0.75],
-            ridesim_model::Wheel::FR => [1.2, -0.75],
-            ridesim_model::Wheel::RL => [-1.4, 0.75],
-            ridesim_model::Wheel::RR => [-1.4, -0.75],
-        }));
-        let road = RoadSurface {
-            dx_m: 0.1,
-            start_x_m: 0.0,
-            left_m: vec![0.0; 10],
-            right_m: vec![0.0; 10],
-            left_y_m: 0.75,
-            right_y_m: -0.75,
-        };
+        let (geometry, road) = crate::frames::test_car();
         let e = LiveServer::start(&addr, geometry, road).unwrap_err();
         assert_eq!(
             e.to_string(),

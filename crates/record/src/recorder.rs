@@ -1,14 +1,10 @@
 //! The MCAP recorder: [`Recorder`] over any `Write + Seek`, and [`FileRecorder`], which writes to
 //! a temporary file next to the target and renames it into place only once the file is complete.
 
-use crate::cdr::{
-    CDR_BODY_SCHEMA, CDR_WHEEL_ELEMENTS_SCHEMA, CDR_WHEEL_SCHEMA, ROS2_SCHEMA_ENCODING,
-    SignalEncoding, schema_text,
-};
+use crate::cdr::SignalEncoding;
 use crate::encoder::{MessageEncoder, Topic};
 use crate::error::{RecordError, RecordResult};
 use crate::frames::{BodyFrame, PoseFrame, RoadSurface, VehicleGeometry, WheelFrame};
-use crate::schemas::{MESSAGE_ENCODING, SCHEMA_ENCODING, SCHEMAS};
 use mcap::records::{MessageHeader, Metadata};
 use ridesim_model::Corners;
 use std::borrow::Cow;
@@ -407,44 +403,23 @@ impl<W: Write + Seek + Send + 'static> Recorder<W> {
             .profile("")
             .library(LIBRARY)
             .create(w)?;
-        // Each topic's (schema name, schema encoding, schema text, message encoding); each
-        // schema is written once, before its first channel.
-        let wheel_cdr = if options.suspension_forces {
-            CDR_WHEEL_ELEMENTS_SCHEMA
-        } else {
-            CDR_WHEEL_SCHEMA
-        };
-        let json = |name: &'static str| {
-            let text = SCHEMAS.iter().find(|(n, _)| *n == name).map(|(_, t)| *t);
-            (name, SCHEMA_ENCODING, text, MESSAGE_ENCODING)
-        };
-        let ros2 = |name: &'static str| {
-            let encoding = options.signal_encoding.message_encoding();
-            (name, ROS2_SCHEMA_ENCODING, schema_text(name), encoding)
-        };
+        // Each schema is written once, before its first channel.
         let mut schema_ids: BTreeMap<&str, u16> = BTreeMap::new();
         let none = BTreeMap::new();
         let mut channels = [0u16; 7];
         for topic in Topic::ALL {
-            let (name, schema_encoding, text, message_encoding) =
-                match (topic, options.signal_encoding) {
-                    (Topic::Tf | Topic::Scene, _) | (_, SignalEncoding::Json) => {
-                        json(topic.schema_name())
-                    }
-                    (Topic::Body, SignalEncoding::Cdr) => ros2(CDR_BODY_SCHEMA),
-                    (Topic::Wheel(_), SignalEncoding::Cdr) => ros2(wheel_cdr),
-                };
-            let text = text.expect("every topic's schema is embedded");
-            let id = match schema_ids.get(name) {
+            let schema = topic.schema(options.signal_encoding, options.suspension_forces);
+            let id = match schema_ids.get(schema.name) {
                 Some(id) => *id,
                 None => {
-                    let id = writer.add_schema(name, schema_encoding, text.as_bytes())?;
-                    schema_ids.insert(name, id);
+                    let text = schema.text.as_bytes();
+                    let id = writer.add_schema(schema.name, schema.schema_encoding, text)?;
+                    schema_ids.insert(schema.name, id);
                     id
                 }
             };
             channels[topic.index()] =
-                writer.add_channel(id, topic.name(), message_encoding, &none)?;
+                writer.add_channel(id, topic.name(), schema.message_encoding, &none)?;
         }
         let sink = if options.background_writer {
             let (commands, queue) = mpsc::sync_channel(BATCHES_IN_FLIGHT);
