@@ -71,12 +71,17 @@ fn drive<W: std::io::Write + std::io::Seek + Send + 'static>(
     Ok(())
 }
 
+/// A recorder into memory for the test car over the test road.
+fn in_memory(options: &RecorderOptions) -> Recorder<Cursor<Vec<u8>>> {
+    Recorder::new(Cursor::new(Vec::new()), options, geometry(), road()).unwrap()
+}
+
 fn record(steps: u64) -> (Vec<u8>, RecordStats) {
     record_with(steps, &RecorderOptions::new())
 }
 
 fn record_with(steps: u64, options: &RecorderOptions) -> (Vec<u8>, RecordStats) {
-    let mut rec = Recorder::new(Cursor::new(Vec::new()), options, geometry(), road()).unwrap();
+    let mut rec = in_memory(options);
     drive(&mut rec, steps, 17).unwrap();
     rec.write_metadata(
         "settings",
@@ -275,13 +280,7 @@ fn background_writer_writes_the_bytes_of_the_inline_writer() {
 
 #[test]
 fn non_finite_values_are_refused() {
-    let mut rec = Recorder::new(
-        Cursor::new(Vec::new()),
-        &RecorderOptions::new(),
-        geometry(),
-        road(),
-    )
-    .unwrap();
+    let mut rec = in_memory(&RecorderOptions::new());
     let body = BodyFrame {
         pitch_rad: f64::NAN,
         ..Default::default()
@@ -326,13 +325,7 @@ fn non_finite_values_are_refused() {
 
 #[test]
 fn log_times_must_start_above_zero_and_not_decrease() {
-    let mut rec = Recorder::new(
-        Cursor::new(Vec::new()),
-        &RecorderOptions::new(),
-        geometry(),
-        road(),
-    )
-    .unwrap();
+    let mut rec = in_memory(&RecorderOptions::new());
     let z = Corners::default();
     assert!(matches!(
         rec.write_signals(0, &BodyFrame::default(), &z),
@@ -536,7 +529,7 @@ fn cdr_and_json_recordings_decode_to_the_same_messages() {
 #[test]
 fn suspension_forces_pick_the_wheel_schema() {
     let options = RecorderOptions::new().suspension_forces(true);
-    let mut rec = Recorder::new(Cursor::new(Vec::new()), &options, geometry(), road()).unwrap();
+    let mut rec = in_memory(&options);
     let forces = SuspensionForces {
         damper_force_n: -150.0,
         bump_stop_force_n: 12.5,
@@ -569,13 +562,7 @@ fn suspension_forces_pick_the_wheel_schema() {
     assert_eq!(v["bump_stop_force_n"].as_f64(), Some(12.5));
     assert_eq!(v["damper_force_n"].as_f64(), Some(-150.0));
 
-    let mut rec = Recorder::new(
-        Cursor::new(Vec::new()),
-        &RecorderOptions::new(),
-        geometry(),
-        road(),
-    )
-    .unwrap();
+    let mut rec = in_memory(&RecorderOptions::new());
     let e = rec
         .write_signals(BASE_TIME_NS, &BodyFrame::default(), &wheels)
         .unwrap_err();

@@ -24,7 +24,8 @@ use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use ridesim_model::{Corners, Model, ModelOptions, WheelInput, builtin_vehicle, paper_vehicle};
 use ridesim_road::{Iso8608Class, RoadSpec, WheelInputs, generate};
 use ridesim_solver::{
-    Contact, DriveStatistics, InitialState, Integrator, NoSamples, Scheme, SolverOptions,
+    Contact, DriveStatistics, DriveSummary, InitialState, Integrator, IterationStats, NoSamples,
+    Scheme, SolverOptions,
 };
 use std::hint::black_box;
 
@@ -56,6 +57,30 @@ fn profile_inputs(model: &Model) -> Vec<Corners<WheelInput>> {
     )
     .unwrap()
     .collect()
+}
+
+/// One drive of STEPS steps over `road` with the statistics (the suspension-element statistics
+/// for a model with nonlinear elements, as a drive takes them): the summary and the Newton
+/// iteration's counts.
+fn drive(
+    mut integ: Integrator<'_>,
+    road: &[Corners<WheelInput>],
+) -> (DriveSummary, Option<IterationStats>) {
+    let model = integ.model();
+    let mut stats = DriveStatistics::new(1e-3, 0.0, model.static_tire_load_n)
+        .with_suspension_elements(model.has_nonlinear_elements());
+    let mut inputs = road.iter().copied();
+    integ
+        .run_with_statistics(
+            &mut inputs,
+            STEPS,
+            InitialState::StaticOnRoad,
+            SPEED_M_PER_S,
+            &mut stats,
+            &mut NoSamples,
+        )
+        .unwrap();
+    (stats.summary(), integ.iteration_stats())
 }
 
 fn bench(c: &mut Criterion) {
@@ -94,24 +119,12 @@ fn bench(c: &mut Criterion) {
                 };
                 g.bench_function(format!("{name}_{}{suffix}", contact.name()), |b| {
                     b.iter(|| {
-                        let mut integ = Integrator::new(&model, opts)
+                        let integ = Integrator::new(&model, opts)
                             .unwrap()
                             .with_road_nodes(road_nodes)
                             .with_fast_path(fast)
                             .with_avx512(avx512);
-                        let mut stats = DriveStatistics::new(1e-3, 0.0, model.static_tire_load_n);
-                        let mut inputs = road.iter().copied();
-                        integ
-                            .run_with_statistics(
-                                &mut inputs,
-                                STEPS,
-                                InitialState::StaticOnRoad,
-                                SPEED_M_PER_S,
-                                &mut stats,
-                                &mut NoSamples,
-                            )
-                            .unwrap();
-                        black_box(stats.summary())
+                        black_box(drive(integ, road))
                     })
                 });
             }
@@ -134,21 +147,10 @@ fn bench(c: &mut Criterion) {
             contact: Contact::Unilateral,
         };
         let run = || {
-            let mut integ = Integrator::new(&sedan, opts).unwrap().with_fast_path(fast);
-            let mut stats = DriveStatistics::new(1e-3, 0.0, sedan.static_tire_load_n)
-                .with_suspension_elements(true);
-            let mut inputs = sedan_profile.iter().copied();
-            integ
-                .run_with_statistics(
-                    &mut inputs,
-                    STEPS,
-                    InitialState::StaticOnRoad,
-                    SPEED_M_PER_S,
-                    &mut stats,
-                    &mut NoSamples,
-                )
-                .unwrap();
-            (stats.summary(), integ.iteration_stats())
+            drive(
+                Integrator::new(&sedan, opts).unwrap().with_fast_path(fast),
+                &sedan_profile,
+            )
         };
         if let (_, Some(it)) = run() {
             eprintln!(

@@ -228,6 +228,36 @@ fn compare_summaries(fast: &DriveSummary, general: &DriveSummary) {
     assert_eq!(fast.evaluated_duration_s, general.evaluated_duration_s);
 }
 
+/// The suspension-element statistics of each wheel: contact times equal, peaks within the
+/// sample tolerance (they are samples).
+fn compare_elements(fast: &DriveSummary, general: &DriveSummary) {
+    for w in Wheel::ALL {
+        let f = fast.wheel(w).suspension_elements.expect("elements");
+        let g = general.wheel(w).suspension_elements.expect("elements");
+        assert_eq!(f.bump_stop_contact_s, g.bump_stop_contact_s);
+        assert_eq!(f.rebound_stop_contact_s, g.rebound_stop_contact_s);
+        let (fb, gb) = (f.bump_stop_peak_force_n, g.bump_stop_peak_force_n);
+        close_to("bump peak", fb, gb, gb.max(1.0), SAMPLE_TOL);
+        let (fr, gr) = (f.rebound_stop_peak_force_n, g.rebound_stop_peak_force_n);
+        close_to("rebound peak", fr, gr, gr.max(1.0), SAMPLE_TOL);
+        let travel = g.peak_compression_m.max(g.peak_extension_m);
+        let (fc, gc) = (f.peak_compression_m, g.peak_compression_m);
+        close_to("compression", fc, gc, travel, SAMPLE_TOL);
+        let (fe, ge) = (f.peak_extension_m, g.peak_extension_m);
+        close_to("extension", fe, ge, travel, SAMPLE_TOL);
+        let damper = g
+            .damper_peak_compression_force_n
+            .max(g.damper_peak_rebound_force_n);
+        let (fc, gc) = (
+            f.damper_peak_compression_force_n,
+            g.damper_peak_compression_force_n,
+        );
+        close_to("damper compression peak", fc, gc, damper, SAMPLE_TOL);
+        let (fr, gr) = (f.damper_peak_rebound_force_n, g.damper_peak_rebound_force_n);
+        close_to("damper rebound peak", fr, gr, damper, SAMPLE_TOL);
+    }
+}
+
 fn compare_samples(fast: &[StepSample], general: &[StepSample]) {
     assert_eq!(fast.len(), general.len());
     type Get = fn(&StepSample, usize) -> f64;
@@ -362,58 +392,17 @@ fn fast_path_equals_the_general_path_with_nonlinear_elements() {
             }
         }
     }
-    let mut bump_contact = 0.0_f64;
-    for w in Wheel::ALL {
-        let f = fast
-            .wheel(w)
-            .suspension_elements
-            .as_ref()
-            .expect("elements");
-        let g = general
-            .wheel(w)
-            .suspension_elements
-            .as_ref()
-            .expect("elements");
-        let peak = g.bump_stop_peak_force_n.max(1.0);
-        close_to(
-            "bump peak",
-            f.bump_stop_peak_force_n,
-            g.bump_stop_peak_force_n,
-            peak,
-            SAMPLE_TOL,
-        );
-        let peak = g.rebound_stop_peak_force_n.max(1.0);
-        let (fr, gr) = (f.rebound_stop_peak_force_n, g.rebound_stop_peak_force_n);
-        close_to("rebound peak", fr, gr, peak, SAMPLE_TOL);
-        assert_eq!(f.bump_stop_contact_s, g.bump_stop_contact_s);
-        assert_eq!(f.rebound_stop_contact_s, g.rebound_stop_contact_s);
-        let travel = g.peak_compression_m.max(g.peak_extension_m);
-        close_to(
-            "compression",
-            f.peak_compression_m,
-            g.peak_compression_m,
-            travel,
-            SAMPLE_TOL,
-        );
-        close_to(
-            "extension",
-            f.peak_extension_m,
-            g.peak_extension_m,
-            travel,
-            SAMPLE_TOL,
-        );
-        let damper = g
-            .damper_peak_compression_force_n
-            .max(g.damper_peak_rebound_force_n);
-        let (fc, gc) = (
-            f.damper_peak_compression_force_n,
-            g.damper_peak_compression_force_n,
-        );
-        close_to("damper compression peak", fc, gc, damper, SAMPLE_TOL);
-        let (fr, gr) = (f.damper_peak_rebound_force_n, g.damper_peak_rebound_force_n);
-        close_to("damper rebound peak", fr, gr, damper, SAMPLE_TOL);
-        bump_contact = bump_contact.max(g.bump_stop_contact_s);
-    }
+    compare_elements(&fast, &general);
+    let bump_contact = Wheel::ALL
+        .map(|w| {
+            general
+                .wheel(w)
+                .suspension_elements
+                .unwrap()
+                .bump_stop_contact_s
+        })
+        .into_iter()
+        .fold(0.0, f64::max);
     // The case exercises the stops, and Newton's iteration ran in both paths alike.
     assert!(bump_contact > 0.0, "no bump-stop contact");
     let lift = Wheel::ALL.map(|w| general.wheel(w).lift_off_fraction);
@@ -445,28 +434,7 @@ fn fast_path_equals_the_general_path_with_nonlinear_elements() {
         let (g, _, gi) = run(false, false, false, settle_s, stop_at);
         compare_summaries(&f, &g);
         assert_eq!(fi, gi, "settle {settle_s} s, stop at {stop_at:?}");
-        for w in Wheel::ALL {
-            let (fe, ge) = (
-                f.wheel(w).suspension_elements.unwrap(),
-                g.wheel(w).suspension_elements.unwrap(),
-            );
-            assert_eq!(fe.bump_stop_contact_s, ge.bump_stop_contact_s);
-            let scale = ge.peak_compression_m.max(ge.peak_extension_m);
-            close_to(
-                "compression",
-                fe.peak_compression_m,
-                ge.peak_compression_m,
-                scale,
-                SAMPLE_TOL,
-            );
-            close_to(
-                "extension",
-                fe.peak_extension_m,
-                ge.peak_extension_m,
-                scale,
-                SAMPLE_TOL,
-            );
-        }
+        compare_elements(&f, &g);
     }
 }
 
