@@ -491,7 +491,9 @@ fn list_files(dir: &Path, prefix: &str, out: &mut Vec<String>) -> SimResult<()> 
 ///
 /// # Errors
 /// A path that is not a folder (naming what it is); a folder without the marker, or with an
-/// entry the marker does not list (naming the entry); a report without `replace`.
+/// entry the marker does not list (naming the entry); a report without `replace`; with
+/// `replace`, an entry that could not be removed (a read-only or immutable folder, an
+/// immutable or append-only file: [`check_removable`]), found before anything is moved.
 pub fn check_replaceable(target: &Path, replace: bool) -> SimResult<()> {
     let Ok(meta) = fs::symlink_metadata(target) else {
         return Ok(());
@@ -526,60 +528,187 @@ pub fn check_replaceable(target: &Path, replace: bool) -> SimResult<()> {
             target.display()
         )));
     }
+    check_removable(target, target)
+}
+
+/// Checks, before anything is moved, that every entry under `dir` (a folder of the report
+/// `target`) can be removed, so that replacing the report never stops half-way and leaves the
+/// old one behind: a probe file is created and removed in each folder (refused in a folder
+/// that is read-only to us or immutable), and each file is linked and unlinked (refused for
+/// an immutable or append-only file, which could not be removed either).
+fn check_removable(target: &Path, dir: &Path) -> SimResult<()> {
+    let refuse = |what: &Path, e: io::Error| {
+        SimError::io(
+            format!(
+                "cannot replace output folder {}: {} cannot be removed",
+                target.display(),
+                what.display()
+            ),
+            e,
+        )
+    };
+    let probe = dir.join(format!(".ridesim-probe-{}", std::process::id()));
+    OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(&probe)
+        .map_err(|e| refuse(dir, e))?;
+    fs::remove_file(&probe).map_err(|e| refuse(&probe, e))?;
+    for e in sorted_entries(dir)? {
+        let path = e.path();
+        let t = e
+            .file_type()
+            .map_err(|err| SimError::io(format!("cannot read {}", path.display()), err))?;
+        if t.is_dir() {
+            check_removable(target, &path)?;
+        } else {
+            fs::hard_link(&path, &probe).map_err(|err| refuse(&path, err))?;
+            fs::remove_file(&probe).map_err(|err| refuse(&probe, err))?;
+        }
+    }
     Ok(())
 }
 
-/// Whether process `pid` is alive (Linux `/proc`; elsewhere assumed alive).
-fn process_alive(pid: u32) -> bool {
-    if pid == std::process::id() || !Path::new("/proc/self").exists() {
-        return true;
-    }
-    Path::new("/proc").join(pid.to_string()).exists()
+/// The owner recorded in a lock file: `PID START` (the process id and its start time, in clock
+/// ticks since boot as `/proc/PID/stat` gives it; `0` where there is no `/proc`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct LockOwner {
+    pid: u32,
+    start: u64,
 }
 
-/// Takes the lock file `lock` of `target` (created exclusively, holding our process id); a
-/// lock left by a process that no longer runs is replaced once.
+impl LockOwner {
+    /// This process.
+    fn me() -> LockOwner {
+        let pid = std::process::id();
+        LockOwner {
+            pid,
+            start: process_start(pid).unwrap_or(0),
+        }
+    }
+
+    /// The text of a lock file: `PID START` and a newline.
+    fn text(self) -> String {
+        format!("{} {}\n", self.pid, self.start)
+    }
+
+    /// Parses a lock file's text (`PID START`; a bare `PID` as older ridesim wrote it has
+    /// start time 0, unknown).
+    fn parse(text: &str) -> Option<LockOwner> {
+        let mut words = text.split_ascii_whitespace();
+        let pid = words.next()?.parse().ok()?;
+        let start = match words.next() {
+            Some(w) => w.parse().ok()?,
+            None => 0,
+        };
+        words.next().is_none().then_some(LockOwner { pid, start })
+    }
+
+    /// Whether the owner still runs: its process exists and, where both start times are
+    /// known, started when the lock says (so a reused process id is not taken for the owner).
+    /// Without `/proc` every owner is assumed alive.
+    fn alive(self) -> bool {
+        if self.pid == std::process::id() || !Path::new("/proc/self").exists() {
+            return true;
+        }
+        match process_start(self.pid) {
+            None => false,
+            Some(start) => self.start == 0 || start == self.start,
+        }
+    }
+}
+
+/// The start time of process `pid` (field 22 of `/proc/PID/stat`, clock ticks since boot), if
+/// it exists (Linux).
+fn process_start(pid: u32) -> Option<u64> {
+    let stat = fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    // The command name (field 2) is in parentheses and may hold spaces: count after the last `)`.
+    let rest = &stat[stat.rfind(')')? + 1..];
+    rest.split_ascii_whitespace().nth(19)?.parse().ok()
+}
+
+/// How long a lock file that names no owner (empty or unreadable: never written by this
+/// version, which writes its lock whole) is taken for one being written, s; older, it is stale.
+const UNREADABLE_LOCK_GRACE_S: u64 = 10;
+
+/// Creates the lock file `lock` holding `owner`, whole or not at all: the text is written to
+/// a temporary file beside it, then linked to `lock` (a link never replaces an existing file),
+/// so the lock is never seen empty and a failed write (a full disk) leaves no lock behind.
+fn create_lock_file(lock: &Path, owner: LockOwner) -> io::Result<()> {
+    let temp = temp_path_for(lock);
+    let written = (|| {
+        let mut f = OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&temp)?;
+        f.write_all(owner.text().as_bytes())?;
+        f.sync_all()?;
+        fs::hard_link(&temp, lock)
+    })();
+    let _ = fs::remove_file(&temp);
+    written
+}
+
+/// Why the lock file `lock` may be taken over, if it may: its owner is gone, or it names no
+/// owner and is older than [`UNREADABLE_LOCK_GRACE_S`].
+fn stale_lock(lock: &Path) -> Result<(), String> {
+    let text = fs::read_to_string(lock).unwrap_or_default();
+    match LockOwner::parse(&text) {
+        Some(owner) if owner.alive() => Err(format!("PID {}", owner.pid)),
+        Some(_) => Ok(()),
+        None => {
+            let age = fs::symlink_metadata(lock)
+                .and_then(|m| m.modified())
+                .ok()
+                .and_then(|t| t.elapsed().ok())
+                .map_or(0, |d| d.as_secs());
+            if age >= UNREADABLE_LOCK_GRACE_S {
+                Ok(())
+            } else {
+                Err("process unknown: the lock file names no process yet".into())
+            }
+        }
+    }
+}
+
+/// Takes the lock file `lock` of `target`: created whole ([`create_lock_file`]) holding our
+/// process id and start time; a stale lock ([`stale_lock`]: its owner is gone, or it is an
+/// old lock naming no owner) is removed and the lock taken once more.
 fn acquire_lock(
     lock: &Path,
     target: &Path,
     cancel: Option<&CancelToken>,
 ) -> SimResult<TemporaryGuard> {
+    let owner = LockOwner::me();
     for attempt in 0..2 {
         let created = create_temporary(cancel, lock, || {
-            let mut f = OpenOptions::new()
-                .write(true)
-                .create_new(true)
-                .open(lock)
-                .map_err(|e| {
-                    SimError::io(format!("cannot create lock file {}", lock.display()), e)
-                })?;
-            f.write_all(format!("{}\n", std::process::id()).as_bytes())
-                .map_err(|e| SimError::io(format!("cannot write {}", lock.display()), e))?;
-            Ok(())
+            create_lock_file(lock, owner)
+                .map_err(|e| SimError::io(format!("cannot create lock file {}", lock.display()), e))
         });
         match created {
             Ok(((), guard)) => return Ok(guard),
             Err(SimError::Io { source, .. }) if source.kind() == io::ErrorKind::AlreadyExists => {
-                let pid = fs::read_to_string(lock)
-                    .ok()
-                    .and_then(|s| s.trim().parse::<u32>().ok());
-                if attempt == 0 && pid.is_some_and(|p| !process_alive(p)) {
-                    let _ = fs::remove_file(lock);
-                    continue;
+                match stale_lock(lock) {
+                    Ok(()) if attempt == 0 => {
+                        let _ = fs::remove_file(lock);
+                    }
+                    Ok(()) => break,
+                    Err(holder) => {
+                        return Err(SimError::Inconsistent(format!(
+                            "output folder {} is being written by another ridesim run ({holder}, lock file {}): wait for it to finish, or remove the lock file if no ridesim runs",
+                            target.display(),
+                            lock.display()
+                        )));
+                    }
                 }
-                return Err(SimError::Inconsistent(format!(
-                    "output folder {} is being written by another ridesim run ({}, lock file {}): wait for it to finish, or remove the lock file if no ridesim runs",
-                    target.display(),
-                    pid.map_or("process unknown".to_string(), |p| format!("PID {p}")),
-                    lock.display()
-                )));
             }
             Err(e) => return Err(e),
         }
     }
     Err(SimError::Inconsistent(format!(
-        "cannot lock output folder {}",
-        target.display()
+        "cannot lock output folder {}: its lock file {} was taken again by another run",
+        target.display(),
+        lock.display()
     )))
 }
 
@@ -692,8 +821,20 @@ impl StagedDir {
                 let _ = fs::rename(&old, &out);
                 return Err(e);
             }
-            let _ = fs::remove_dir_all(&old);
+            // check_replaceable found every entry removable; should that have changed since,
+            // say what is left rather than leave it unannounced.
+            let removed = fs::remove_dir_all(&old);
             drop(old_guard);
+            removed.map_err(|e| {
+                SimError::io(
+                    format!(
+                        "the report is in {}, but the old report moved to {} could not be removed",
+                        out.display(),
+                        old.display()
+                    ),
+                    e,
+                )
+            })?;
         } else {
             mv(&self.temp)?;
         }
@@ -820,13 +961,68 @@ mod tests {
         let e = StagedDir::create(&out, false, None).unwrap_err();
         assert!(e.to_string().contains("another ridesim run"), "{e}");
         drop(first);
-        // A stale lock (a process that is gone) is taken over.
-        fs::write(d.join(".rep.lock"), "4000000000\n").unwrap();
-        let s = StagedDir::create(&out, false, None);
+        assert_eq!(names(&d), Vec::<String>::new(), "no lock left behind");
+        let lock = d.join(".rep.lock");
+        let take = |text: &str| {
+            fs::write(&lock, text).unwrap();
+            let r = StagedDir::create(&out, true, None).map(drop);
+            let _ = fs::remove_file(&lock);
+            r
+        };
         if Path::new("/proc/self").exists() {
-            s.unwrap().install().unwrap();
+            // A stale lock (a process that is gone, in the old form and the new) is taken over.
+            take("4000000000\n").unwrap();
+            take("4000000000 17\n").unwrap();
+            // A live process id that started at another time is a reused id: stale.
+            let parent = std::os::unix::process::parent_id();
+            let start = process_start(parent).unwrap();
+            take(&format!("{parent} {}\n", start + 1)).unwrap();
+            let e = take(&format!("{parent} {start}\n"))
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains(&format!("PID {parent}")), "{e}");
+            // A lock naming no owner is being written for a moment, then stale.
+            let e = take("").unwrap_err().to_string();
+            assert!(e.contains("names no process"), "{e}");
+            fs::write(&lock, "").unwrap();
+            let old = std::time::SystemTime::now()
+                - std::time::Duration::from_secs(UNREADABLE_LOCK_GRACE_S + 5);
+            File::options()
+                .write(true)
+                .open(&lock)
+                .unwrap()
+                .set_modified(old)
+                .unwrap();
+            StagedDir::create(&out, true, None).unwrap();
         }
-        let _ = fs::remove_file(d.join(".rep.lock"));
+        assert_eq!(names(&d), Vec::<String>::new(), "no lock left behind");
+        fs::remove_dir_all(&d).unwrap();
+    }
+
+    #[test]
+    fn a_lock_is_written_whole_with_its_owner() {
+        let d = scratch("lockfile");
+        let lock = d.join(".x.lock");
+        let me = LockOwner::me();
+        create_lock_file(&lock, me).unwrap();
+        assert_eq!(
+            LockOwner::parse(&fs::read_to_string(&lock).unwrap()),
+            Some(me)
+        );
+        if Path::new("/proc/self").exists() {
+            assert_ne!(me.start, 0, "the start time is known on Linux");
+        }
+        // A second lock is refused and leaves the first as it was, and no temporary.
+        let e = create_lock_file(&lock, LockOwner { pid: 1, start: 2 }).unwrap_err();
+        assert_eq!(e.kind(), io::ErrorKind::AlreadyExists);
+        assert_eq!(
+            LockOwner::parse(&fs::read_to_string(&lock).unwrap()),
+            Some(me)
+        );
+        assert_eq!(names(&d), [".x.lock"]);
+        for bad in ["", "x", "12 y", "1 2 3", "-1 0"] {
+            assert_eq!(LockOwner::parse(bad), None, "{bad:?}");
+        }
         fs::remove_dir_all(&d).unwrap();
     }
 
