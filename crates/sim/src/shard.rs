@@ -43,6 +43,7 @@ use crate::ladder::ModelRung;
 use crate::road_source::RoadSource;
 use crate::study::{
     RunRow, Study, StudyCase, StudyOptions, StudyResult, StudyRoad, StudySlot, aggregate, fnv1a,
+    fnv1a_bytes,
 };
 use ridesim_model::VehicleParams;
 use ridesim_road::{RoadSpec, TwoTrackProfile};
@@ -54,7 +55,11 @@ use std::time::Instant;
 /// The `format` tag of a shard file.
 pub const SHARD_FORMAT: &str = "ridesim-shard";
 /// The version of the shard file format this build reads and writes.
-pub const SHARD_FORMAT_VERSION: u32 = 1;
+pub const SHARD_FORMAT_VERSION: u32 = 2;
+
+/// Largest magnitude of a float in a shard's results (runs and envelope cells): far beyond any
+/// load, acceleration or length a drive produces, so a larger one is damage, not a result.
+pub const MAX_RESULT_MAGNITUDE: f64 = 1e15;
 
 /// Largest shard count N (100 000, far above any scheduler's array limit: Slurm's default
 /// `MaxArraySize` is 1001).
@@ -262,13 +267,7 @@ impl StudySpec {
 
     /// The digest of the spec: FNV-1a (64 bit) of its compact JSON, as 16 hex digits.
     pub fn digest(&self) -> String {
-        let bytes = serde_json::to_vec(self).unwrap_or_default();
-        let mut h: u64 = 0xcbf29ce484222325;
-        for b in bytes {
-            h ^= u64::from(b);
-            h = h.wrapping_mul(0x100000001b3);
-        }
-        format!("{h:016x}")
+        fnv1a_bytes(serde_json::to_vec(self).unwrap_or_default())
     }
 }
 
@@ -413,10 +412,16 @@ pub fn parse_shard(text: &str) -> SimResult<(usize, usize)> {
             ),
         )
     };
-    let (k, n) = text.trim().split_once('/').ok_or_else(bad)?;
-    let k: usize = k.trim().parse().map_err(|_| bad())?;
-    let n: usize = n.trim().parse().map_err(|_| bad())?;
-    check_shard(k, n, text)
+    // Plain decimal digits only: no blanks, signs or other forms that a scheduler's
+    // substitution would not produce (` 1/3`, `+1/3`, `1 / 3` are typing errors).
+    let whole = |part: &str| -> SimResult<usize> {
+        if part.is_empty() || !part.bytes().all(|b| b.is_ascii_digit()) {
+            return Err(bad());
+        }
+        part.parse().map_err(|_| bad())
+    };
+    let (k, n) = text.split_once('/').ok_or_else(bad)?;
+    check_shard(whole(k)?, whole(n)?, text)
 }
 
 fn check_shard(k: usize, n: usize, given: &str) -> SimResult<(usize, usize)> {
@@ -586,6 +591,8 @@ pub struct ShardFile {
     pub ridesim_version: String,
     /// [`StudySpec::digest`] of `settings`.
     pub settings_digest: String,
+    /// [`results_digest`] of `runs` and `envelope_cells`.
+    pub results_digest: String,
     /// The whole sweep's settings.
     pub settings: StudySpec,
     /// The command line of the shard without its `--shard` argument (shell-quoted).
@@ -637,7 +644,13 @@ pub fn run_shard(
     let envelope_elapsed_s = start.elapsed().as_secs_f64();
     let settings = StudySpec::of(study);
     let args = without_option(args, "--shard");
+    let runs: Vec<ShardRun> = part
+        .runs
+        .into_iter()
+        .map(|(index, row)| ShardRun { index, row })
+        .collect();
     Ok(ShardFile {
+        results_digest: results_digest(&runs, &cells),
         format: SHARD_FORMAT.into(),
         format_version: SHARD_FORMAT_VERSION,
         ridesim_version: crate::report::version(),
@@ -654,16 +667,129 @@ pub fn run_shard(
         elapsed_s: part.elapsed_s,
         threads: part.threads,
         envelope_elapsed_s,
-        runs: part
-            .runs
-            .into_iter()
-            .map(|(index, row)| ShardRun { index, row })
-            .collect(),
+        runs,
         envelope_cells: cells,
     })
 }
 
+/// The digest of a shard's results: [`fnv1a_bytes`] of the compact JSON of `runs` and `cells`
+/// (floats in shortest round-trip form, so the digest of a file read back is the one written).
+pub fn results_digest(runs: &[ShardRun], cells: &[ComputedCell]) -> String {
+    fnv1a_bytes(serde_json::to_vec(&(runs, cells)).unwrap_or_default())
+}
+
+/// The physical range of a result value by its field name (the nearest object key that is not
+/// a wheel), as `(lowest, highest, inclusive lowest)`; `None`: only finiteness and
+/// [`MAX_RESULT_MAGNITUDE`] are checked.
+fn result_range(key: &str) -> Option<(f64, f64, bool)> {
+    const NON_NEGATIVE: (f64, f64, bool) = (0.0, f64::INFINITY, true);
+    if key.contains("fraction") || key.contains("probability") {
+        Some((0.0, 1.0, true))
+    } else if key == "static_load_n" || key == "speed_kmh" || key == "dt_s" {
+        Some((0.0, f64::INFINITY, false))
+    } else if key == "dlc"
+        || key.contains("_rms_")
+        || key.ends_with("_contact_s")
+        || key.ends_with("_peak_force_n")
+        || key.starts_with("damper_peak_")
+        || key.starts_with("peak_")
+        || matches!(
+            key,
+            "evaluated_duration_s"
+                | "vdv_m_s1_75"
+                | "suspension_travel_max_m"
+                | "length_m"
+                | "tolerance_m"
+        )
+    {
+        Some(NON_NEGATIVE)
+    } else {
+        None
+    }
+}
+
+/// Checks every number in `v` (a run's row or an envelope cell, as JSON) against its physical
+/// range ([`result_range`]) and [`MAX_RESULT_MAGNITUDE`]; `path` is the dotted path so far.
+///
+/// # Errors
+/// The first value out of range: its path, value and range.
+fn check_result_ranges(v: &serde_json::Value, path: &str, key: &str) -> Result<(), String> {
+    use serde_json::Value;
+    let is_wheel = |k: &str| matches!(k, "fl" | "fr" | "rl" | "rr");
+    match v {
+        Value::Object(m) => {
+            for (k, x) in m {
+                let inner = if is_wheel(k) { key } else { k.as_str() };
+                let p = if path.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{path}.{k}")
+                };
+                check_result_ranges(x, &p, inner)?;
+            }
+            Ok(())
+        }
+        Value::Array(a) => {
+            for (i, x) in a.iter().enumerate() {
+                check_result_ranges(x, &format!("{path}[{i}]"), key)?;
+            }
+            Ok(())
+        }
+        Value::Number(n) => {
+            let x = n.as_f64().unwrap_or(f64::NAN);
+            let value = crate::output::fmt_value(x);
+            if let Some((lo, hi, closed)) = result_range(key) {
+                let above_lo = if closed { x >= lo } else { x > lo };
+                if !(above_lo && x <= hi) {
+                    let low = if closed { "≥" } else { ">" };
+                    let range = if hi.is_finite() {
+                        format!("from {lo} to {hi}")
+                    } else {
+                        format!("{low} {lo}")
+                    };
+                    return Err(format!(
+                        "{path} = {value} is outside its physical range ({range})"
+                    ));
+                }
+            }
+            if n.is_f64() && !(x.is_finite() && x.abs() <= MAX_RESULT_MAGNITUDE) {
+                return Err(format!(
+                    "{path} = {value} is beyond any result a drive gives (|x| ≤ {MAX_RESULT_MAGNITUDE:e})"
+                ));
+            }
+            Ok(())
+        }
+        _ => Ok(()),
+    }
+}
+
 impl ShardFile {
+    /// Checks the shard's results as read back: [`results_digest`] against the one recorded,
+    /// then every value of every run and envelope cell against its physical range.
+    ///
+    /// # Errors
+    /// A digest that differs (the file was edited or damaged), a value out of range; naming
+    /// the run or cell and the field.
+    pub fn check_results(&self) -> Result<(), String> {
+        let got = results_digest(&self.runs, &self.envelope_cells);
+        if got != self.results_digest {
+            return Err(format!(
+                "its results have digest {got}, not the {} recorded (the file was edited or damaged)",
+                self.results_digest
+            ));
+        }
+        for r in &self.runs {
+            let v = serde_json::to_value(&r.row).map_err(|e| e.to_string())?;
+            check_result_ranges(&v, "", "").map_err(|e| format!("run {}: {e}", r.index))?;
+        }
+        for c in &self.envelope_cells {
+            let v = serde_json::to_value(c).map_err(|e| e.to_string())?;
+            check_result_ranges(&v, "", "")
+                .map_err(|e| format!("envelope cell {}: {e}", c.index))?;
+        }
+        Ok(())
+    }
+
     /// The file's JSON (pretty; floats in shortest round-trip form).
     ///
     /// # Errors
@@ -800,6 +926,8 @@ pub fn merge(shards: &[(String, ShardFile)]) -> SimResult<Merged> {
                 s.settings_digest
             )));
         }
+        s.check_results()
+            .map_err(|e| bad(format!("shard {name}: {e}")))?;
         if s.settings_digest != s0.settings_digest {
             return Err(bad(format!(
                 "shard {name}: belongs to another sweep than {ref0} (settings digest {} vs {}: different {})",
@@ -1245,6 +1373,77 @@ mod tests {
     }
 
     #[test]
+    fn damaged_or_edited_results_are_refused() {
+        let s = small();
+        let shards: Vec<(String, ShardFile)> = run_all_shards(&s, 2, None)
+            .unwrap()
+            .into_iter()
+            .map(|f| (format!("s{}", f.shard_index), f))
+            .collect();
+        merge(&shards).unwrap();
+        let text = String::from_utf8(shards[0].1.to_json().unwrap()).unwrap();
+        let merge_text = |t: &str| {
+            let mut v = shards.clone();
+            v[0].1 = ShardFile::from_json(t, "s0")?;
+            merge(&v).map(drop)
+        };
+        // One digit of one result changed (a bit flip in a number): the digest differs.
+        let at = text.find("\"dynamic_load_rms_n\": ").unwrap() + 22;
+        let mut flipped = text.clone().into_bytes();
+        flipped[at] = if flipped[at] == b'1' { b'2' } else { b'1' };
+        let e = merge_text(std::str::from_utf8(&flipped).unwrap())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("shard s0") && e.contains("results have digest"),
+            "{e}"
+        );
+        // An edit that also recomputes the digest is caught by the physical ranges.
+        let edit = |f: &dyn Fn(&mut ShardFile)| {
+            let mut v = shards.clone();
+            f(&mut v[0].1);
+            v[0].1.results_digest = results_digest(&v[0].1.runs, &v[0].1.envelope_cells);
+            merge(&v).unwrap_err().to_string()
+        };
+        let e = edit(&|f| {
+            f.runs[0].row.simulated.wheels.get_mut("fl").unwrap().dlc = -1e308;
+        });
+        assert!(
+            e.contains("simulated.wheels.fl.dlc = -1e308 is outside its physical range (≥ 0)"),
+            "{e}"
+        );
+        let e = edit(&|f| {
+            f.runs[0]
+                .row
+                .simulated
+                .wheels
+                .get_mut("rr")
+                .unwrap()
+                .lift_off_fraction = 1.5;
+        });
+        assert!(
+            e.contains("lift_off_fraction = 1.5") && e.contains("from 0 to 1"),
+            "{e}"
+        );
+        let e = edit(&|f| f.runs[0].row.simulated.body.heave_acc_wk_rms_m_s2 = 3.9e99);
+        assert!(e.contains("beyond any result"), "{e}");
+        let e = edit(&|f| f.runs[0].row.speed_kmh = 0.0);
+        assert!(e.contains("speed_kmh = 0") && e.contains("> 0"), "{e}");
+        // Every honest value is inside its range (the merge above), and a value at a range's
+        // edge too.
+        let mut v = shards.clone();
+        v[0].1.runs[0]
+            .row
+            .simulated
+            .wheels
+            .get_mut("fl")
+            .unwrap()
+            .lift_off_fraction = 1.0;
+        v[0].1.results_digest = results_digest(&v[0].1.runs, &v[0].1.envelope_cells);
+        merge(&v).unwrap();
+    }
+
+    #[test]
     fn shard_arguments_and_environments() {
         assert_eq!(parse_shard("2/4").unwrap(), (2, 4));
         for bad in [
@@ -1257,6 +1456,13 @@ mod tests {
             "",
             "0/100001",
             "0/99999999999999999999",
+            " 1/3",
+            "1/3 ",
+            "1 /3",
+            "+1/3",
+            "1/+3",
+            "1/3\n",
+            "١/3",
         ] {
             assert!(parse_shard(bad).is_err(), "{bad}");
         }

@@ -781,21 +781,27 @@ pub struct StudyResult {
     pub threads: usize,
 }
 
-/// FNV-1a digest of a profile's heights and spacing (the bits of every f64).
-pub fn fnv1a(profile: &TwoTrackProfile) -> String {
+/// FNV-1a (64 bit) of `bytes`, as 16 hex digits: the one digest of the crate (road profiles,
+/// shard settings and results). Any single changed byte changes it.
+pub fn fnv1a_bytes(bytes: impl IntoIterator<Item = u8>) -> String {
     let mut h: u64 = 0xcbf29ce484222325;
-    for x in profile
-        .left_m
-        .iter()
-        .chain(&profile.right_m)
-        .chain(std::iter::once(&profile.dx_m))
-    {
-        for b in x.to_bits().to_le_bytes() {
-            h ^= b as u64;
-            h = h.wrapping_mul(0x100000001b3);
-        }
+    for b in bytes {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x100000001b3);
     }
     format!("{h:016x}")
+}
+
+/// FNV-1a digest of a profile's heights and spacing (the bits of every f64).
+pub fn fnv1a(profile: &TwoTrackProfile) -> String {
+    fnv1a_bytes(
+        profile
+            .left_m
+            .iter()
+            .chain(&profile.right_m)
+            .chain(std::iter::once(&profile.dx_m))
+            .flat_map(|x| x.to_bits().to_le_bytes()),
+    )
 }
 
 /// Flat metric list of a run (name, value): the CSV columns and the aggregated quantities.
