@@ -64,19 +64,40 @@ fn pairs(text: &str, marker: &str, tag: &str) -> String {
     out
 }
 
+/// First of the private-use characters that stand for backslash-escaped ASCII punctuation
+/// while [`inline`] looks for markup (U+E000 + the character's code).
+const ESCAPED_BASE: u32 = 0xE000;
+
 /// One line of Markdown text as HTML: escaped, `` `code` `` spans, then `**bold**` and
-/// `*emphasis*` outside code. `\|` becomes `|`.
+/// `*emphasis*` outside code. A backslash escape (`\*`, `\<`, `\|`, `\\`, ... any ASCII
+/// punctuation, as CommonMark and `report::md_cell` write them) is that character as text:
+/// it opens no code span, emphasis or tag.
 pub fn inline(md: &str) -> String {
-    let md = md.replace("\\|", "|");
+    let mut held = String::with_capacity(md.len());
+    let mut chars = md.chars().peekable();
+    while let Some(c) = chars.next() {
+        match chars.peek() {
+            Some(&n) if c == '\\' && n.is_ascii_punctuation() => {
+                chars.next();
+                held.extend(char::from_u32(ESCAPED_BASE + n as u32));
+            }
+            _ => held.push(c),
+        }
+    }
     let mut out = String::new();
-    for (i, part) in md.split('`').enumerate() {
+    for (i, part) in held.split('`').enumerate() {
         if i % 2 == 1 {
             let _ = write!(out, "<code>{}</code>", escape(part));
         } else {
             out.push_str(&pairs(&pairs(&escape(part), "**", "strong"), "*", "em"));
         }
     }
-    out
+    out.chars()
+        .map(|c| match u32::from(c).checked_sub(ESCAPED_BASE) {
+            Some(k) if k < 128 => escape(&char::from(k as u8).to_string()),
+            _ => c.to_string(),
+        })
+        .collect()
 }
 
 /// The cells of a Markdown table row (`| a | b |`); `\|` inside a cell is kept as text.
@@ -88,9 +109,11 @@ fn cells(row: &str) -> Vec<String> {
     let mut chars = row.chars().peekable();
     while let Some(c) = chars.next() {
         match c {
-            '\\' if chars.peek() == Some(&'|') => {
-                chars.next();
-                out.last_mut().expect("a cell").push_str("\\|");
+            // A backslash escape (`\|`, `\\`, ...) stays in its cell as it is, for `inline`.
+            '\\' if chars.peek().is_some_and(char::is_ascii_punctuation) => {
+                let cell = out.last_mut().expect("a cell");
+                cell.push('\\');
+                cell.extend(chars.next());
             }
             '|' => out.push(String::new()),
             c => out.last_mut().expect("a cell").push(c),
@@ -265,6 +288,39 @@ mod tests {
             inline("`<b>` **x<y>**"),
             "<code>&lt;b&gt;</code> <strong>x&lt;y&gt;</strong>"
         );
+    }
+
+    #[test]
+    fn escaped_user_text_renders_as_itself() {
+        // What report.md writes for a user's name is, through this page's Markdown, the name as
+        // text: no tag, code span or emphasis opened by it.
+        for name in [
+            "<script>alert(1)</script>",
+            "<img src=x onerror=alert(1)>",
+            "</style><!-- x -->",
+            "a`<b>`c",
+            "**bold** _u_ ~~s~~ [l](javascript:x) ![i](y)",
+            "back\\slash\\",
+            "p|i|pe",
+            "&lt; &amp;",
+            "Größe 225/45 R17 (0.25 MPa)",
+        ] {
+            assert_eq!(
+                inline(&crate::report::md_cell(name)),
+                escape(name),
+                "{name}"
+            );
+            let code = crate::report::md_code(name);
+            let html = inline(&code);
+            assert!(
+                !html.contains('<') || html.starts_with("<code>"),
+                "{name}: {html}"
+            );
+            assert!(html.contains(&escape(name)), "{name}: {html}");
+        }
+        // The same inside a table cell.
+        let row = format!("| {} | x |", crate::report::md_cell("a|b\\"));
+        assert_eq!(cells(&row), ["a\\|b\\\\", "x"]);
     }
 
     #[test]

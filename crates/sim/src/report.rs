@@ -441,11 +441,11 @@ Each road event is measured over its window (from the event to 2 s of driving af
                     let label = crate::road_events::describe_event(&runs[0].events[e].event);
                     let _ = writeln!(
                         s,
-                        "**{} — event {e}: {label}, {v} km/h, model `{}`**\n\n\
+                        "**{} — event {e}: {label}, {v} km/h, model {}**\n\n\
          | set | min tire load N | longest flight s | max compression mm | bump-stop contact s | peak Wk m/s² | VDV m/s^1.75 |\n\
          |---|---|---|---|---|---|---|",
                         md_cell(&road.label),
-                        m.name
+                        md_code(&m.name)
                     );
                     for c in &study.cases {
                         let of_set: Vec<&crate::road_events::EventReport> = runs
@@ -519,29 +519,34 @@ fn mark(flags: &[String]) -> String {
 
 /// One finding line of a cell (road × speed) of `model`: best and worst sets by front and rear
 /// DLC and comfort, the spread and its paired difference; a flagged cell says so instead.
-fn finding_line(sweep: &StudyResult, model: &str, road: &str, v: f64) -> Option<String> {
-    let f = cell_findings(sweep, model, road, v)?;
-    let rows = cell_rows(sweep, model, road, v);
+fn finding_line(sweep: &StudyResult, model: &str, road_label: &str, v: f64) -> Option<String> {
+    let f = cell_findings(sweep, model, road_label, v)?;
+    let rows = cell_rows(sweep, model, road_label, v);
+    let road = md_cell(road_label);
+    let (front_best, front_worst) = (md_cell(f.front.best()), md_cell(f.front.worst()));
+    let (rear_best, rear_worst) = (md_cell(f.rear.best()), md_cell(f.rear.worst()));
+    let (comfort_best, comfort_worst) = (md_cell(f.comfort.best()), md_cell(f.comfort.worst()));
     if f.flagged {
         return Some(format!(
             "- **{road} at {v:.0} km/h** ⚠ flagged ({}; largest mean lift-off {:.1} %): outside what the model represents, no finding drawn. By the numbers: front DLC {} {:.3} … {} {:.3}.",
             f.flags.join(", "),
             100.0 * f.max_lift_off,
-            f.front.best(),
+            front_best,
             f.front.values[0],
-            f.front.worst(),
+            front_worst,
             f.front.values[f.front.values.len() - 1],
         ));
     }
     let ci = rows.iter().map(|a| a.front("dlc").1).fold(0.0, f64::max);
-    let (pm_mean, pm_ci) = paired_front_dlc(sweep, model, road, v, f.front.worst(), f.front.best());
+    let (pm_mean, pm_ci) =
+        paired_front_dlc(sweep, model, road_label, v, f.front.worst(), f.front.best());
     let last = |r: &crate::robustness::Ranking| r.values[r.values.len() - 1];
     Some(format!(
         "- **{road} at {v:.0} km/h**: steadiest front wheel loads {} (DLC {:.4}), least steady {} ({:.4}), a spread of {:.1} % \
          ({}; paired over the same roads: {}); rear DLC best {} ({:.4}) / worst {} ({:.4}); most comfortable {} (Wk {:.3} m/s²) vs {} ({:.3} m/s²); largest lift-off {:.2} %.",
-        f.front.best(),
+        front_best,
         f.front.values[0],
-        f.front.worst(),
+        front_worst,
         last(&f.front),
         100.0 * f.front.spread(),
         if ci.is_finite() && ci > 0.0 {
@@ -554,13 +559,13 @@ fn finding_line(sweep: &StudyResult, model: &str, road: &str, v: f64) -> Option<
         } else {
             format!("{pm_mean:+.2} %")
         },
-        f.rear.best(),
+        rear_best,
         f.rear.values[0],
-        f.rear.worst(),
+        rear_worst,
         last(&f.rear),
-        f.comfort.best(),
+        comfort_best,
         f.comfort.values[0],
-        f.comfort.worst(),
+        comfort_worst,
         last(&f.comfort),
         100.0 * f.max_lift_off,
     ))
@@ -584,18 +589,21 @@ fn robustness_md(study: &Study, sweep: &StudyResult) -> String {
     };
     let _ = writeln!(
         s,
-        "Each finding at **{} {:.0} km/h** in every model form, against the headline model `{}` \
+        "Each finding at **{} {:.0} km/h** in every model form, against the headline model {} \
          (realistic tire damping, a tire footprint, a road band wide enough that the DLC no longer depends on its edge: \
          the form whose answer hinges least on a modelling choice; docs/compare.md). τ is Kendall's rank correlation \
          of the tire-set ranking with the headline's; *holds* = same best and worst set, τ ≥ 0.6 and a spread within a factor 2; \
          *changes size* = same order, spread off by more than 2×; *reorders* = another best or worst set or τ < 0.6; \
          *flips* = τ < 0 (or the paired difference changes sign); *flagged* = outside the model's validity, no verdict.\n",
-        r.road, r.speed_kmh, r.headline
+        md_cell(&r.road),
+        r.speed_kmh,
+        md_code(&r.headline)
     );
     let _ = writeln!(
         s,
         "| model | front DLC best … worst | front ranking | rear DLC best … worst | rear ranking | {} vs {} front DLC (paired) | | most … least comfortable (Wk m/s²) | comfort ranking | max lift-off | |",
-        r.pair.0, r.pair.1
+        md_cell(&r.pair.0),
+        md_cell(&r.pair.1)
     );
     let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|");
     for row in &r.rows {
@@ -603,10 +611,10 @@ fn robustness_md(study: &Study, sweep: &StudyResult) -> String {
         let ends = |k: &crate::robustness::Ranking, p: usize| {
             format!(
                 "{} {:.*} … {} {:.*}",
-                k.best(),
+                md_cell(k.best()),
                 p,
                 k.values[0],
-                k.worst(),
+                md_cell(k.worst()),
                 p,
                 k.values[k.values.len() - 1]
             )
@@ -620,8 +628,8 @@ fn robustness_md(study: &Study, sweep: &StudyResult) -> String {
         };
         let _ = writeln!(
             s,
-            "| `{}`{} | {} | {} | {} | {} | {} | {} | {} | {} | {:.2} % | {} |",
-            f.model,
+            "| {}{} | {} | {} | {} | {} | {} | {} | {} | {} | {:.2} % | {} |",
+            md_code(&f.model),
             mark(&f.flags),
             ends(&f.front, 3),
             tau_cell(row.front),
@@ -637,8 +645,8 @@ fn robustness_md(study: &Study, sweep: &StudyResult) -> String {
     }
     let _ = writeln!(
         s,
-        "\nOver every road and speed of the study (cells flagged in either model left out), the mean τ against `{}`:\n",
-        r.headline
+        "\nOver every road and speed of the study (cells flagged in either model left out), the mean τ against {}:\n",
+        md_code(&r.headline)
     );
     let _ = writeln!(
         s,
@@ -647,8 +655,13 @@ fn robustness_md(study: &Study, sweep: &StudyResult) -> String {
     for m in &r.summary {
         let _ = writeln!(
             s,
-            "| `{}` | {} | {} | {:.2} | {:.2} | {:.2} |",
-            m.model, m.cells, m.flagged_cells, m.front_tau, m.rear_tau, m.comfort_tau
+            "| {} | {} | {} | {:.2} | {:.2} | {:.2} |",
+            md_code(&m.model),
+            m.cells,
+            m.flagged_cells,
+            m.front_tau,
+            m.rear_tau,
+            m.comfort_tau
         );
     }
     s.push('\n');
@@ -658,9 +671,10 @@ fn robustness_md(study: &Study, sweep: &StudyResult) -> String {
 /// The safe-speed section of the report.
 fn envelope_md(e: &Envelope, headline: &str) -> String {
     let mut s = String::new();
+    let headline = md_code(headline);
     let _ = writeln!(
         s,
-        "## Safe-speed envelope (model `{headline}`)\n\nThe highest speed, km/h, at which every wheel's lift-off probability Φ(−1/DLC) from the spectral solution stays below {:e} \
+        "## Safe-speed envelope (model {headline})\n\nThe highest speed, km/h, at which every wheel's lift-off probability Φ(−1/DLC) from the spectral solution stays below {:e} \
          (docs/envelope.md; scanned every {} km/h from {} to {} km/h, bisected to {} km/h). In brackets the simulated lift-off \
          fraction at that speed (mean of {} drives of {:.0} m, unilateral contact): near {:e}, within the scatter of a rare event.\n",
         e.options.threshold,
@@ -682,7 +696,7 @@ fn envelope_md(e: &Envelope, headline: &str) -> String {
     }
     s.push('\n');
     for t in &e.tire_sets {
-        let _ = write!(s, "| {} |", t.label);
+        let _ = write!(s, "| {} |", md_cell(&t.label));
         for c in &e.classes {
             let text = match e.cell(&t.label, *c) {
                 Some(cell) => match (cell.speed_kmh, cell.capped) {
@@ -703,10 +717,41 @@ fn envelope_md(e: &Envelope, headline: &str) -> String {
     s
 }
 
-/// A user-given text (a name) made safe for a Markdown table cell: `|` escaped, line breaks
-/// as spaces.
-fn md_cell(text: &str) -> String {
-    text.replace('|', "\\|").replace(['\n', '\r'], " ")
+/// The ASCII punctuation that Markdown or the HTML inside it reads as markup anywhere in a
+/// line: escapes, code, emphasis, links and images, raw HTML and entities, table cells,
+/// strikethrough.
+const MD_SPECIAL: &[char] = &['\\', '`', '*', '_', '[', ']', '<', '>', '&', '|', '~'];
+
+/// A user-given text (a name, a file name, a description) as Markdown text that renders as
+/// exactly that text: every [`MD_SPECIAL`] character backslash-escaped (CommonMark lets any
+/// ASCII punctuation be escaped, so `<script>` stays text in every viewer, tables included),
+/// line breaks as spaces, other control characters as `\u{..}`.
+pub fn md_cell(text: &str) -> String {
+    let mut out = String::with_capacity(text.len() + 8);
+    for c in text.chars() {
+        match c {
+            '\n' | '\r' => out.push(' '),
+            c if MD_SPECIAL.contains(&c) => {
+                out.push('\\');
+                out.push(c);
+            }
+            c if c.is_control() => out.extend(c.escape_debug()),
+            c => out.push(c),
+        }
+    }
+    out
+}
+
+/// A user-given name as inline code (`` `name` ``: nothing inside a code span is markup, `|`
+/// escaped for tables); a name holding a backtick (which would end the span) or a backslash
+/// (which code spans keep, but tables and this crate's HTML read as an escape) as [`md_cell`]
+/// text instead.
+pub fn md_code(text: &str) -> String {
+    if text.contains(['`', '\\']) || text.chars().any(char::is_control) {
+        md_cell(text)
+    } else {
+        format!("`{}`", text.replace('|', "\\|"))
+    }
 }
 
 /// The unit of a parameter from its name's suffix (the workspace's units-in-names rule).
@@ -834,8 +879,8 @@ pub fn parameters_md(study: &Study) -> String {
         };
         let _ = writeln!(
             s,
-            "| `{}` | {} | {} | {footprint} | {} |",
-            md_cell(&m.name),
+            "| {} | {} | {} | {footprint} | {} |",
+            md_code(&m.name),
             if m.tire_damping { "on" } else { "off" },
             m.tire_damping_ratio
                 .map_or("– (the tire's own)".into(), |z| z.to_string()),
@@ -865,8 +910,8 @@ pub fn parameters_md(study: &Study) -> String {
             };
             let _ = writeln!(
                 s,
-                "| `{}` | {} | {row} |",
-                md_cell(&m.name),
+                "| {} | {} | {row} |",
+                md_code(&m.name),
                 md_cell(&c.label)
             );
         }
@@ -911,6 +956,7 @@ pub fn report_md_with(
     let (cases, roads, speeds, seeds) =
         (&study.cases, &study.roads, &study.speeds_kmh, &study.seeds);
     let headline = study.headline_model();
+    let headline_md = md_code(headline);
     let mut s = String::new();
     let _ = writeln!(s, "# ridesim compare report\n");
     let _ = writeln!(
@@ -954,14 +1000,14 @@ pub fn report_md_with(
     for m in &study.models {
         let _ = writeln!(
             s,
-            "| `{}`{} | {} |",
-            m.name,
+            "| {}{} | {} |",
+            md_code(&m.name),
             if m.name == headline {
                 " (headline)"
             } else {
                 ""
             },
-            m.description
+            md_cell(&m.description)
         );
     }
     s.push('\n');
@@ -980,7 +1026,7 @@ pub fn report_md_with(
         );
     }
     s.push('\n');
-    let _ = writeln!(s, "## Findings (model `{headline}`)\n");
+    let _ = writeln!(s, "## Findings (model {headline_md})\n");
     for road in roads {
         for &v in speeds {
             if let Some(line) = finding_line(sweep, headline, &road.label, v) {
@@ -1014,7 +1060,7 @@ pub fn report_md_with(
                         }
                     }
                 }
-                format!("`{}` {:.1} %", m.name, 100.0 * worst)
+                format!("{} {:.1} %", md_code(&m.name), 100.0 * worst)
             })
             .collect::<Vec<_>>()
             .join(", ")
@@ -1040,8 +1086,8 @@ pub fn report_md_with(
             rows.sort_by(|a, b| a.front("dlc").0.total_cmp(&b.front("dlc").0));
             let _ = writeln!(
                 s,
-                "## {} at {v:.0} km/h, model `{headline}` (ranked by front DLC)\n",
-                road.label
+                "## {} at {v:.0} km/h, model {headline_md} (ranked by front DLC)\n",
+                md_cell(&road.label)
             );
             let _ = writeln!(
                 s,
@@ -1057,7 +1103,7 @@ pub fn report_md_with(
                     s,
                     "| {} | {} | {} | {} | {} | {:.2} | {:.2} | {:.4} | {:.4} | {} |",
                     i + 1,
-                    a.tire_set,
+                    md_cell(&a.tire_set),
                     pm(f, fc, 4),
                     pm(r, rc, 4),
                     pm(
@@ -1082,8 +1128,8 @@ pub fn report_md_with(
     for m in study.models.iter().filter(|m| m.name != headline) {
         let _ = writeln!(
             s,
-            "## Findings of model `{}`{}\n",
-            m.name,
+            "## Findings of model {}{}\n",
+            md_code(&m.name),
             if m.name == crate::ladder::PAPER_MODEL {
                 " (the paper's reproduction)"
             } else {
@@ -1104,12 +1150,12 @@ pub fn report_md_with(
     let _ = writeln!(s, "## Modal analysis of the tire sets\n\n{modal}");
     let _ = writeln!(
         s,
-        "## Plots\n\n- `dlc_by_tire_set.svg/.png`: front and rear DLC per tire set for each road at {:.0} km/h (model `{headline}`)\n\
-         - `tradeoff.svg/.png`: comfort (Wk RMS) against road holding (front DLC) per tire set (model `{headline}`)\n\
-         - `liftoff_vs_speed.svg/.png`: lift-off fraction against speed on the roughest road (model `{headline}`)\n\
+        "## Plots\n\n- `dlc_by_tire_set.svg/.png`: front and rear DLC per tire set for each road at {:.0} km/h (model {headline_md})\n\
+         - `tradeoff.svg/.png`: comfort (Wk RMS) against road holding (front DLC) per tire set (model {headline_md})\n\
+         - `liftoff_vs_speed.svg/.png`: lift-off fraction against speed on the roughest road (model {headline_md})\n\
          - `modes_heatmap.svg/.png`: natural frequencies per mode and tire set (the paper's Fig. 4)\n\
-         - `tire_load_psd.svg/.png`: front-left tire-load PSD of the steadiest and least steady front set, class C (or the first road) at the middle speed (model `{headline}`, spectral solution)\n\
-         - `envelope.svg/.png`: the safe-speed envelope per tire set and road class (model `{headline}`, when the study has class roads)\n",
+         - `tire_load_psd.svg/.png`: front-left tire-load PSD of the steadiest and least steady front set, class C (or the first road) at the middle speed (model {headline_md}, spectral solution)\n\
+         - `envelope.svg/.png`: the safe-speed envelope per tire set and road class (model {headline_md}, when the study has class roads)\n",
         mid(speeds)
     );
     s
@@ -1149,7 +1195,7 @@ pub fn modal_table(cases: &[StudyCase], opts: ModelOptions) -> SimResult<(String
     }
     s.push('\n');
     for (StudyCase { label, .. }, r) in cases.iter().zip(&res) {
-        let _ = write!(s, "| {label} |");
+        let _ = write!(s, "| {} |", md_cell(label));
         for m in &res[0].modes {
             let f = r
                 .modes
