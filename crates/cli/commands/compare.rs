@@ -284,7 +284,7 @@ pub fn run(args: CompareArgs, cancel: &CancelToken) -> Result<()> {
 
 /// `ridesim compare ... --shard K/N|auto`: one shard of the sweep into one shard file.
 fn run_shard(args: &CompareArgs, shard: &str, cancel: &CancelToken) -> Result<()> {
-    let (k, n) = if shard.trim() == "auto" {
+    let (k, n) = if shard == "auto" {
         shard_from_env(|name| std::env::var(name).ok())?
     } else {
         parse_shard(shard)?

@@ -36,27 +36,56 @@ impl Default for LiveSpeed {
 }
 
 impl LiveSpeed {
-    /// Parses `max` or a factor > 0 (`1`, `2.5`, `0.5`).
+    /// Smallest factor of real time (1000× slow motion: a simulated second in 17 wall-clock
+    /// minutes).
+    pub const MIN_FACTOR: f64 = 1e-3;
+    /// Largest factor of real time (beyond it the pacing pauses are shorter than a viewer
+    /// frame: use [`LiveSpeed::Max`]).
+    pub const MAX_FACTOR: f64 = 1e3;
+
+    /// Parses `max` or a factor in [[`Self::MIN_FACTOR`], [`Self::MAX_FACTOR`]] (`1`, `2.5`,
+    /// `0.5`).
     ///
     /// # Errors
     /// Anything else, naming `option`, the value and the unit.
     pub fn parse(option: &str, text: &str) -> SimResult<LiveSpeed> {
-        if text.trim().eq_ignore_ascii_case("max") {
+        if text.eq_ignore_ascii_case("max") {
             return Ok(LiveSpeed::Max);
         }
-        let bad = || {
+        let f: f64 = text.parse().map_err(|_| {
             SimError::invalid(
                 option,
                 format!(
-                    "must be a factor of real time > 0 (simulated s per wall-clock s, e.g. 1 or 2.5) or `max`, got {text:?}"
+                    "must be a factor of real time > 0 (simulated s per wall-clock s, e.g. 1 or 2.5) or `max`, got {:?}",
+                    crate::output::escape_control(text)
                 ),
             )
-        };
-        let f: f64 = text.trim().parse().map_err(|_| bad())?;
-        if !(f.is_finite() && f > 0.0) {
-            return Err(bad());
+        })?;
+        let speed = LiveSpeed::Factor(f);
+        speed.check(option)?;
+        Ok(speed)
+    }
+
+    /// Checks a factor's range.
+    ///
+    /// # Errors
+    /// A factor that is not finite or outside [[`Self::MIN_FACTOR`], [`Self::MAX_FACTOR`]],
+    /// naming `option` and the value.
+    pub fn check(self, option: &str) -> SimResult<()> {
+        match self {
+            LiveSpeed::Factor(f) if !(Self::MIN_FACTOR..=Self::MAX_FACTOR).contains(&f) => {
+                Err(SimError::invalid(
+                    option,
+                    format!(
+                        "must be a factor of real time > 0, from {} to {} (simulated s per wall-clock s; `max` for no pacing), got {}",
+                        Self::MIN_FACTOR,
+                        Self::MAX_FACTOR,
+                        crate::output::fmt_value(f)
+                    ),
+                ))
+            }
+            _ => Ok(()),
         }
-        Ok(LiveSpeed::Factor(f))
     }
 }
 
@@ -121,14 +150,7 @@ impl LiveView {
         profile: &TwoTrackProfile,
         cancel: Option<&CancelToken>,
     ) -> SimResult<LiveView> {
-        if let LiveSpeed::Factor(f) = options.speed
-            && !(f.is_finite() && f > 0.0)
-        {
-            return Err(SimError::invalid(
-                "live_speed",
-                format!("must be a factor of real time > 0, got {f}"),
-            ));
-        }
+        options.speed.check("live_speed")?;
         let frames = StepFrames::new(drive, options.record_rate_hz, options.scene_rate_hz)?;
         let (geometry, road) = scene_inputs(drive, profile);
         let server = LiveServer::start(&options.addr, geometry, road)?;
@@ -249,9 +271,20 @@ mod tests {
             LiveSpeed::parse("live_speed", "2.5").unwrap(),
             LiveSpeed::Factor(2.5)
         );
-        for bad in ["0", "-1", "inf", "NaN", "fast", ""] {
+        assert_eq!(
+            LiveSpeed::parse("live_speed", "1000").unwrap(),
+            LiveSpeed::Factor(1000.0)
+        );
+        for bad in [
+            "0", "-1", "inf", "NaN", "fast", "", " 2", "1e308", "1e-300", "1000.1", "0.0009",
+        ] {
             let e = LiveSpeed::parse("live_speed", bad).unwrap_err().to_string();
             assert!(e.contains("live_speed") && e.contains("> 0"), "{bad}: {e}");
+            assert!(e.len() < 200, "{bad}: one readable line: {e}");
         }
+        let e = LiveSpeed::parse("live_speed", "1e308")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("got 1e308"), "{e}");
     }
 }
