@@ -86,6 +86,25 @@ pub enum RecordError {
 /// Result alias of the recorder.
 pub type RecordResult<T> = Result<T, RecordError>;
 
+impl RecordError {
+    /// The error of a write to the MCAP file `path`, naming the file: an MCAP writer error
+    /// becomes [`RecordError::Io`] (`cannot write MCAP file PATH: No space left on device`),
+    /// keeping its I/O error (and so its kind); every other error is returned as it is.
+    pub fn for_file(self, path: &std::path::Path) -> RecordError {
+        match self {
+            RecordError::Mcap(e) => RecordError::Io {
+                what: "cannot write MCAP file",
+                path: path.to_owned(),
+                source: match e {
+                    mcap::McapError::Io(io) => io,
+                    e => std::io::Error::other(chain(&e)),
+                },
+            },
+            e => e,
+        }
+    }
+}
+
 impl From<mcap::McapError> for RecordError {
     fn from(e: mcap::McapError) -> Self {
         RecordError::Mcap(unwrap_binrw_io(e))
@@ -139,6 +158,21 @@ mod tests {
         match RecordError::from(wrapped) {
             RecordError::Mcap(mcap::McapError::Io(io)) => {
                 assert_eq!(io.kind(), std::io::ErrorKind::StorageFull);
+            }
+            e => panic!("{e:?}"),
+        }
+        // Named for its file, the kind kept.
+        let full = std::io::Error::from(std::io::ErrorKind::StorageFull);
+        let named = RecordError::Mcap(mcap::McapError::Io(full)).for_file("/x/a.mcap".as_ref());
+        assert!(
+            named
+                .to_string()
+                .starts_with("cannot write MCAP file /x/a.mcap: "),
+            "{named}"
+        );
+        match named {
+            RecordError::Io { source, .. } => {
+                assert_eq!(source.kind(), std::io::ErrorKind::StorageFull)
             }
             e => panic!("{e:?}"),
         }

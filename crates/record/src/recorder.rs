@@ -774,7 +774,7 @@ impl FileRecorder {
     /// Any write, sync or rename error; the temporary file is then removed.
     pub fn finish(mut self) -> RecordResult<RecordStats> {
         let recorder = self.recorder.take().expect("FileRecorder finished twice");
-        let (sink, stats) = recorder.finish()?;
+        let (sink, stats) = recorder.finish().map_err(|e| e.for_file(&self.target))?;
         let io_err = |what: &'static str, path: &Path| {
             let path = path.to_owned();
             move |source| RecordError::Io { what, path, source }

@@ -469,6 +469,8 @@ impl McapRecording {
         };
         meta.insert("steps_recorded".into(), observed.to_string());
         meta.insert("interrupted".into(), stopped.to_string());
+        let target = file.target_path().to_path_buf();
+        let named = |e: ridesim_record::RecordError| SimError::from(e.for_file(&target));
         let rec = file.recorder();
         for (name, m) in &pending.metadata {
             let mut m = m.clone();
@@ -491,11 +493,12 @@ impl McapRecording {
                     m.insert(key.to_string(), v);
                 }
             }
-            rec.write_metadata(name, &m)?;
+            rec.write_metadata(name, &m).map_err(named)?;
         }
-        rec.write_metadata("summary", &meta)?;
+        rec.write_metadata("summary", &meta).map_err(named)?;
         for (name, data) in &pending.attachments {
-            rec.attach(BASE_TIME_NS, name, "application/json", data)?;
+            rec.attach(BASE_TIME_NS, name, "application/json", data)
+                .map_err(named)?;
         }
         file.finish()?;
         Ok(())
@@ -509,6 +512,7 @@ impl Observer for McapRecording {
             return Ok(Flow::Stop);
         }
         if let Err(e) = self.record(sample) {
+            let e = e.for_file(self.file.target_path());
             let text = e.to_string();
             self.failure = Some(e);
             return Err(text.into());

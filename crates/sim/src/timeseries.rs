@@ -10,7 +10,7 @@ use crate::record::{Decimator, check_rate};
 use ridesim_model::Wheel;
 use ridesim_solver::{Flow, Observer, ObserverError, StepSample, WkFilter};
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// Per-wheel quantities, in column order (each column is `<name>_<wheel>`).
 const WHEEL_COLUMNS: [&str; 8] = [
@@ -92,6 +92,8 @@ pub struct TimeseriesWriter {
     rows: RowBuilder,
     written: u64,
     failure: Option<SimError>,
+    /// The file (or `standard output`), for messages.
+    path: PathBuf,
 }
 
 /// Builds the rows of [`columns`] from the step samples (the Wk filter runs at every step; a
@@ -250,6 +252,7 @@ impl TimeseriesWriter {
             rows: RowBuilder::new(dt_s, rate),
             written: 0,
             failure: None,
+            path: path.to_path_buf(),
         })
     }
 
@@ -269,20 +272,24 @@ impl TimeseriesWriter {
     /// # Errors
     /// Any write error; no file is then left at the path.
     pub fn finish(self) -> SimResult<()> {
+        let path = self.path;
         let sink = self.csv.into_inner().map_err(|e| {
             let err = e.error();
-            SimError::io(
-                "cannot write the time-series file",
-                std::io::Error::new(err.kind(), err.to_string()),
-            )
+            write_err(&path, std::io::Error::new(err.kind(), err.to_string()))
         })?;
         match sink {
             Sink::File(file) => file.commit(),
-            Sink::Stream(mut w) => w
-                .flush()
-                .map_err(|e| SimError::io("cannot write the time series", e)),
+            Sink::Stream(mut w) => w.flush().map_err(|e| write_err(&path, e)),
         }
     }
+}
+
+/// A write error of the time series, naming where it goes (`--timeseries FILE`).
+fn write_err(path: &Path, e: std::io::Error) -> SimError {
+    SimError::io(
+        format!("cannot write the time series to {}", path.display()),
+        e,
+    )
 }
 
 fn csv_err(path: &Path, e: csv::Error) -> SimError {
@@ -291,7 +298,7 @@ fn csv_err(path: &Path, e: csv::Error) -> SimError {
         csv::ErrorKind::Io(io) => io,
         _ => std::io::Error::other(text),
     };
-    SimError::io(format!("cannot write output file {}", path.display()), io)
+    write_err(path, io)
 }
 
 impl Observer for TimeseriesWriter {
@@ -302,9 +309,9 @@ impl Observer for TimeseriesWriter {
         if let Err(e) = self.csv.serialize(row) {
             let text = e.to_string();
             self.failure = Some(match e.into_kind() {
-                csv::ErrorKind::Io(io) => SimError::io("cannot write the time-series file", io),
+                csv::ErrorKind::Io(io) => write_err(&self.path, io),
                 _ => SimError::Format {
-                    what: "the time-series file".into(),
+                    what: format!("the time series {}", self.path.display()),
                     message: text.clone(),
                 },
             });
