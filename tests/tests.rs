@@ -44,3 +44,5 @@ mod json_mutations;
 // Command-line conventions: --quiet, --threads, `-` for stdout, --format json, completions,
 // man pages, exit codes (issue 14).
 mod cli_conventions;
+// Hostile input, round two, for outputs: locks, shard results, report.md escaping (issue 27).
+mod hostile_outputs;
