@@ -199,7 +199,7 @@ fn three_shards_in_any_order_merge_into_the_single_process_report() {
         serde_json::from_str(&std::fs::read_to_string(sharded.join("shard-1.json")).unwrap())
             .unwrap();
     assert_eq!(s["format"], "ridesim-shard");
-    assert_eq!(s["format_version"], 1);
+    assert_eq!(s["format_version"], 2);
     assert_eq!(
         (s["shard_index"].as_u64(), s["shard_count"].as_u64()),
         (Some(1), Some(3))
@@ -456,7 +456,7 @@ fn bad_shards_and_bad_merges_are_refused_naming_the_shard_and_the_run() {
     };
     edit(
         "v99.json",
-        "\"format_version\": 1",
+        "\"format_version\": 2",
         "\"format_version\": 99",
     );
     let r = merge(&["0-of-3.json", "1-of-3.json", "v99.json"]);
@@ -492,6 +492,14 @@ fn bad_shards_and_bad_merges_are_refused_naming_the_shard_and_the_run() {
         .unwrap()
         .to_string();
     edit("road.json", &digest, "0123456789abcdef");
+    let r = merge(&["0-of-3.json", "1-of-3.json", "road.json"]);
+    // The edit changed the results: their digest says so first.
+    assert_bad_input(&r, &["shard road.json", "results have digest"]);
+    // With the results digest recomputed (a deliberate edit), the road digests disagree.
+    let mut f = ridesim_sim::shard::ShardFile::from_json(&text, "2-of-3.json").unwrap();
+    f.runs[0].row.road_digest = "0123456789abcdef".into();
+    f.results_digest = ridesim_sim::shard::results_digest(&f.runs, &f.envelope_cells);
+    std::fs::write(dir.join("road.json"), f.to_json().unwrap()).unwrap();
     let r = merge(&["0-of-3.json", "1-of-3.json", "road.json"]);
     // Shard 2's run (S9, seed 1) shares its realisation with shard 0's run 0 (S1, seed 1).
     assert_bad_input(
