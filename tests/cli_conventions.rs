@@ -2,7 +2,7 @@
 //! `--threads`, `-` for standard output, `--format json`, status on stderr only, shell
 //! completions, man pages and the exit codes 0, 1, 2 and 130.
 
-use crate::util::{Run, assert_bad_input, ridesim, scratch};
+use crate::util::{Run, assert_bad_input, names, ridesim, scratch};
 use serde_json::Value;
 use std::path::Path;
 use std::process::{Command, Stdio};
@@ -23,16 +23,6 @@ fn ridesim_in(dir: &Path, args: &[&str]) -> Run {
         stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
         stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
     }
-}
-
-/// The names in a folder, sorted.
-fn names(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    v.sort();
-    v
 }
 
 const SHORT: [&str; 3] = ["drive", "--length-m", "200"];

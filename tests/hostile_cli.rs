@@ -3,27 +3,11 @@
 //! and that the folder's names and contents are what they were (nothing created, modified or
 //! left behind), unless the case says what it leaves.
 
-use crate::util::{ridesim, scratch};
+use crate::util::{TINY, names, ridesim, scratch};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
-
-/// A tiny study: one tire set, one road, one speed, one seed, one model form.
-const TINY: [&str; 12] = [
-    "--scenarios",
-    "1",
-    "--classes",
-    "C",
-    "--speeds-kmh",
-    "50",
-    "--seeds",
-    "1",
-    "--length-m",
-    "300",
-    "--models",
-    "paper",
-];
 
 /// Every entry under `dir` (recursively, links not followed) with what it is and its bytes.
 fn snapshot(dir: &Path) -> BTreeMap<PathBuf, String> {
@@ -52,16 +36,6 @@ fn snapshot(dir: &Path) -> BTreeMap<PathBuf, String> {
     let mut out = BTreeMap::new();
     walk(dir, dir, &mut out);
     out
-}
-
-/// Names directly in `dir`, sorted.
-fn names(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    v.sort();
-    v
 }
 
 fn no_temporaries(dir: &Path) {

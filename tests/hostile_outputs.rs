@@ -4,35 +4,9 @@
 //! case runs the real binary and asserts the exit code, one line on stderr and what is left in
 //! its folder (docs/reliability.md).
 
-use crate::util::{Run, ridesim, scratch};
+use crate::util::{Run, TINY, names, ridesim, scratch};
 use std::path::Path;
 use std::process::Command;
-
-/// A tiny study: one tire set, one road, one speed, one seed, one model form.
-const TINY: [&str; 12] = [
-    "--scenarios",
-    "1",
-    "--classes",
-    "C",
-    "--speeds-kmh",
-    "50",
-    "--seeds",
-    "1",
-    "--length-m",
-    "300",
-    "--models",
-    "paper",
-];
-
-/// Names directly in `dir`, sorted.
-fn names(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    v.sort();
-    v
-}
 
 /// Asserts a clean failure with `code`: one line on stderr holding every needle, no panic.
 fn one_line(case: &str, run: &Run, code: i32, needles: &[&str]) {

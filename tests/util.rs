@@ -55,3 +55,29 @@ pub fn scratch(name: &str) -> PathBuf {
     std::fs::create_dir_all(&dir).unwrap();
     dir
 }
+
+/// A tiny study: one tire set, one road, one speed, one seed, one model form.
+pub const TINY: [&str; 12] = [
+    "--scenarios",
+    "1",
+    "--classes",
+    "C",
+    "--speeds-kmh",
+    "50",
+    "--seeds",
+    "1",
+    "--length-m",
+    "300",
+    "--models",
+    "paper",
+];
+
+/// The names directly in a folder, sorted.
+pub fn names(dir: &std::path::Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
