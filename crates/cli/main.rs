@@ -205,35 +205,6 @@ fn replace_word(text: &str, word: &str, with: &str) -> String {
     out
 }
 
-/// `text` with every number written out in more than 24 characters (`{}` of 1e308 is 309
-/// digits) rewritten in exponent form by [`ridesim_sim::output::fmt_value`]; shorter ones (every
-/// u64 seed) stay as they are.
-fn readable_numbers(text: &str) -> String {
-    let mut out = String::with_capacity(text.len());
-    let chars: Vec<char> = text.chars().collect();
-    let mut i = 0;
-    while i < chars.len() {
-        let starts = chars[i].is_ascii_digit()
-            && (i == 0 || !(chars[i - 1].is_alphanumeric() || chars[i - 1] == '.'));
-        if starts {
-            let mut j = i;
-            while j < chars.len() && (chars[j].is_ascii_digit() || chars[j] == '.') {
-                j += 1;
-            }
-            let token: String = chars[i..j].iter().collect();
-            match token.parse::<f64>() {
-                Ok(v) if token.len() > 24 => out.push_str(&ridesim_sim::output::fmt_value(v)),
-                _ => out.push_str(&token),
-            }
-            i = j;
-        } else {
-            out.push(chars[i]);
-            i += 1;
-        }
-    }
-    out
-}
-
 /// The one-line message of an error; the library's option names (`dt_s`) become the flags
 /// that set them (`--dt-s`).
 fn message(err: &anyhow::Error) -> String {
@@ -249,9 +220,18 @@ fn message(err: &anyhow::Error) -> String {
             msg.push_str(&text);
         }
     }
-    let mut msg = readable_numbers(&ridesim_sim::output::escape_control(
-        &msg.replace('\n', " "),
-    ));
+    let mut msg = ridesim_sim::output::one_line(&msg);
+    // The library's refusal to replace an output is front-end neutral: say how to ask here.
+    if err.chain().any(|c| {
+        c.downcast_ref::<SimError>()
+            .is_some_and(SimError::refuses_replacing)
+            || matches!(
+                c.downcast_ref::<ridesim_record::RecordError>(),
+                Some(ridesim_record::RecordError::Exists { .. })
+            )
+    }) {
+        msg.push_str(" (use --force to replace it)");
+    }
     for cause in err.chain() {
         if let Some(SimError::Invalid { option, .. }) = cause.downcast_ref::<SimError>() {
             let flag = format!("--{}", option.replace('_', "-"));
@@ -426,11 +406,30 @@ mod tests {
             "--dt-s = 0.5 s advances 10 m, more than dx_m = 0.05 m: use --dt-s <= 0.0025 s"
         );
         assert_eq!(replace_word("dt_sx dt_s", "dt_s", "X"), "dt_sx X");
-        let huge = format!("got {} km/h, seed 18446744073709551615", 1e308);
+        let huge = anyhow::Error::new(SimError::invalid(
+            "speed_kmh",
+            format!("must be <= 1000 km/h, got {} km/h", 1e308),
+        ));
         assert_eq!(
-            readable_numbers(&huge),
-            "got 1e308 km/h, seed 18446744073709551615"
+            message(&huge),
+            "--speed-kmh must be <= 1000 km/h, got 1e308 km/h"
         );
-        assert_eq!(readable_numbers(&format!("x {}", 1e-30)), "x 1e-30");
+    }
+
+    #[test]
+    fn a_refused_replacement_names_force() {
+        let e = anyhow::Error::new(SimError::Exists("output file a.csv already exists".into()))
+            .context("writing the table");
+        assert_eq!(
+            message(&e),
+            "writing the table: output file a.csv already exists (use --force to replace it)"
+        );
+        let e = anyhow::Error::new(SimError::from(ridesim_record::RecordError::Exists {
+            path: "d.mcap".into(),
+        }));
+        assert_eq!(
+            message(&e),
+            "MCAP file d.mcap already exists (use --force to replace it)"
+        );
     }
 }

@@ -3,7 +3,12 @@
 Every function calls the Rust library (``ridesim-sim``) that the ``ridesim`` command line
 calls, so the numbers are the same bit for bit. Units are SI and in every name (``speed_kmh``
 is the one exception, as on the command line). Errors are :class:`RidesimError` (a
-``ValueError``) carrying the library's one-line message: the field, the value and the unit.
+``ValueError``) carrying the library's one-line message: the field, the value and the unit; an
+argument of the wrong type is a ``TypeError`` naming the field, the value and the unit.
+
+Long calls release the GIL (other Python threads run meanwhile, and two threads may drive at
+once) and Ctrl-C interrupts them: the work stops within milliseconds, nothing is written, and
+``KeyboardInterrupt`` is raised. See docs/python.md.
 
 Example::
 
@@ -15,7 +20,10 @@ Example::
 
 from __future__ import annotations
 
+import atexit
+import numbers
 import os
+import sys
 from typing import Any, Dict, Iterable, List, Optional, Sequence, Union
 
 import numpy as np
@@ -37,16 +45,110 @@ __all__ = [
 
 __version__: str = _native.__version__
 
+# A call interrupted by Ctrl-C while its worker was in a phase that cannot stop (generating a
+# very long road) leaves the worker to wind down in the background; at exit, whatever temporary
+# file it may still hold is removed.
+atexit.register(_native.remove_temporaries)
+
 PathLike = Union[str, "os.PathLike[str]"]
 
 
-def _array(b: bytes) -> np.ndarray:
-    """A little-endian float64 column from the extension as a writable NumPy array."""
-    return np.frombuffer(b, dtype="<f8").astype(np.float64, copy=True)
+def _array(b: bytearray) -> np.ndarray:
+    """A little-endian float64 column from the extension as a writable NumPy array.
+
+    The extension hands over a ``bytearray`` (a mutable buffer): the array is a view of it, no
+    copy, so a column costs its size once (a big-endian machine converts it).
+    """
+    a = np.frombuffer(b, dtype="<f8")
+    return a if sys.byteorder == "little" else a.astype(np.float64)
 
 
 def _path(p: Optional[PathLike]) -> Optional[str]:
-    return None if p is None else os.fspath(p)
+    if p is None:
+        return None
+    try:
+        return os.fspath(p)
+    except TypeError:
+        raise TypeError(f"path must be a str or os.PathLike, got {p!r} ({type(p).__name__})") from None
+
+
+def _describe(value: Any) -> str:
+    text = repr(value)
+    if len(text) > 60:
+        text = text[:57] + "..."
+    return f"{text} ({type(value).__name__})"
+
+
+def _number(name: str, value: Any, unit: str) -> float:
+    """``value`` as a float, or a one-line ``TypeError`` naming the field, value and unit.
+
+    The range (> 0, finite, ...) is the library's to check, with its own one-line message.
+    """
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise TypeError(f"{name} must be a number in {unit}, got {_describe(value)}")
+    return float(value)
+
+
+def _opt_number(name: str, value: Any, unit: str) -> Optional[float]:
+    return None if value is None else _number(name, value, unit)
+
+
+def _integer(name: str, value: Any, what: str = "an integer") -> int:
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise TypeError(f"{name} must be {what}, got {_describe(value)}")
+    return int(value)
+
+
+_U64_MAX = 2**64 - 1
+
+
+def _seed(name: str, value: Any) -> int:
+    """A road seed: an integer 0..=2^64-1 (the command line's ``--seed``)."""
+    what = f"an integer 0..={_U64_MAX}"
+    v = _integer(name, value, what)
+    if not 0 <= v <= _U64_MAX:
+        raise RidesimError(f"{name} must be {what}, got {v}")
+    return v
+
+
+def _opt_seed(name: str, value: Any) -> Optional[int]:
+    return None if value is None else _seed(name, value)
+
+
+def _list(name: str, values: Any) -> list:
+    if isinstance(values, (str, bytes)) or not isinstance(values, Iterable):
+        raise TypeError(f"{name} must be a list, got {_describe(values)}")
+    return list(values)
+
+
+def _text(name: str, value: Any) -> str:
+    if not isinstance(value, str):
+        raise TypeError(f"{name} must be a str, got {_describe(value)}")
+    return value
+
+
+def _opt_text(name: str, value: Any) -> Optional[str]:
+    return None if value is None else _text(name, value)
+
+
+def _flag(name: str, value: Any) -> bool:
+    if not isinstance(value, (bool, np.bool_)):
+        raise TypeError(f"{name} must be True or False, got {_describe(value)}")
+    return bool(value)
+
+
+def _scenarios(values: Any) -> Optional[List[int]]:
+    if values is None:
+        return None
+    return [_integer("scenarios", v) for v in _list("scenarios", values)]
+
+
+def _points(value: Any) -> int:
+    v = _integer("points", value)
+    if v < 0:
+        raise RidesimError(f"points must be >= 2, got {v}")
+    # Beyond u64 the extension could not take it; the library bounds the grid itself.
+    return min(v, _U64_MAX)
 
 
 def modes(
@@ -64,10 +166,10 @@ def modes(
     ``shape``. ``model`` is a ladder rung whose tire damping is used (``"paper"``: 5020 N·s/m).
     """
     return _native.modes(
-        scenarios=None if scenarios is None else list(scenarios),
+        scenarios=_scenarios(scenarios),
         vehicle=_path(vehicle),
-        tires=tires,
-        model=model,
+        tires=_opt_text("tires", tires),
+        model=_text("model", model),
     )
 
 
@@ -91,15 +193,15 @@ def road(
     coherence) and the Welch ``psd`` (``n_cycles_per_m``, ``left_m3``, ``right_m3`` arrays).
     """
     out = _native.road(
-        road_class=road_class,
+        road_class=_opt_text("road_class", road_class),
         road=_path(road),
-        length_m=length_m,
-        seed=seed,
-        dx_m=dx_m,
-        n_max_cycles_per_m=n_max_cycles_per_m,
-        coherence=coherence,
-        track_m=track_m,
-        analyze_profile=analyze,
+        length_m=_opt_number("length_m", length_m, "m"),
+        seed=_opt_seed("seed", seed),
+        dx_m=_opt_number("dx_m", dx_m, "m"),
+        n_max_cycles_per_m=_opt_number("n_max_cycles_per_m", n_max_cycles_per_m, "cycles/m"),
+        coherence=_opt_text("coherence", coherence),
+        track_m=_opt_number("track_m", track_m, "m"),
+        analyze_profile=_flag("analyze", analyze),
     )
     for k in ("x_m", "left_m", "right_m"):
         out[k] = _array(out[k])
@@ -147,28 +249,28 @@ def drive(
     replaced only with ``overwrite=True``.
     """
     out = _native.drive(
-        road_class=road_class,
-        speed_kmh=float(speed_kmh),
-        scenario=scenario,
+        road_class=_opt_text("road_class", road_class),
+        speed_kmh=_number("speed_kmh", speed_kmh, "km/h"),
+        scenario=None if scenario is None else _integer("scenario", scenario),
         vehicle=_path(vehicle),
-        tires=tires,
+        tires=_opt_text("tires", tires),
         road=_path(road),
-        length_m=length_m,
-        duration_s=duration_s,
-        seed=seed,
-        model=model,
-        integrator=integrator,
-        dt_s=float(dt_s),
-        contact=contact,
-        settle_s=float(settle_s),
-        spectral=spectral,
-        series=series,
-        record_rate_hz=record_rate_hz,
+        length_m=_opt_number("length_m", length_m, "m"),
+        duration_s=_opt_number("duration_s", duration_s, "s"),
+        seed=_opt_seed("seed", seed),
+        model=_text("model", model),
+        integrator=_text("integrator", integrator),
+        dt_s=_number("dt_s", dt_s, "s"),
+        contact=_text("contact", contact),
+        settle_s=_number("settle_s", settle_s, "s"),
+        spectral=_flag("spectral", spectral),
+        series=_flag("series", series),
+        record_rate_hz=_opt_number("record_rate_hz", record_rate_hz, "Hz"),
         mcap=_path(mcap),
-        overwrite=overwrite,
-        psd=psd,
-        psd_segment_s=float(psd_segment_s),
-        mcap_encoding=mcap_encoding,
+        overwrite=_flag("overwrite", overwrite),
+        psd=_flag("psd", psd),
+        psd_segment_s=_number("psd_segment_s", psd_segment_s, "s"),
+        mcap_encoding=_text("mcap_encoding", mcap_encoding),
     )
     for key in ("series", "psd"):
         if key in out:
@@ -197,14 +299,16 @@ def compare(
     ``pandas.DataFrame(ridesim.compare(...))`` takes either directly.
     """
     return _native.compare(
-        models=None if models is None else list(models),
-        scenarios=None if scenarios is None else list(scenarios),
-        classes=None if classes is None else list(classes),
-        speeds_kmh=None if speeds_kmh is None else [float(v) for v in speeds_kmh],
-        seeds=None if seeds is None else list(seeds),
-        length_m=length_m,
-        aggregate=aggregate,
-        serial=serial,
+        models=None if models is None else [_text("models", m) for m in _list("models", models)],
+        scenarios=_scenarios(scenarios),
+        classes=None if classes is None else [_text("classes", c) for c in _list("classes", classes)],
+        speeds_kmh=None
+        if speeds_kmh is None
+        else [_number("speeds_kmh", v, "km/h") for v in _list("speeds_kmh", speeds_kmh)],
+        seeds=None if seeds is None else [_seed("seeds", v) for v in _list("seeds", seeds)],
+        length_m=_opt_number("length_m", length_m, "m"),
+        aggregate=_flag("aggregate", aggregate),
+        serial=_flag("serial", serial),
     )
 
 
@@ -218,7 +322,8 @@ def read_mcap(
     ``transforms.0.translation.z``); a field missing from a message is NaN.
     """
     out = _native.read_mcap(
-        _path(path), topics=None if topics is None else list(topics)
+        _path(path),
+        topics=None if topics is None else [_text("topics", t) for t in _list("topics", topics)],
     )
     return {t: {k: _array(v) for k, v in cols.items()} for t, cols in out.items()}
 
@@ -241,13 +346,13 @@ def frf(
     NumPy arrays, on ``points`` log-spaced frequencies.
     """
     out = _native.frf(
-        scenarios=None if scenarios is None else list(scenarios),
+        scenarios=_scenarios(scenarios),
         vehicle=_path(vehicle),
-        tires=tires,
-        model=model,
-        f_min_hz=float(f_min_hz),
-        f_max_hz=float(f_max_hz),
-        points=int(points),
+        tires=_opt_text("tires", tires),
+        model=_text("model", model),
+        f_min_hz=_number("f_min_hz", f_min_hz, "Hz"),
+        f_max_hz=_number("f_max_hz", f_max_hz, "Hz"),
+        points=_points(points),
     )
     for case in out:
         case["columns"] = {k: _array(v) for k, v in case["columns"].items()}

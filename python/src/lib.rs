@@ -4,25 +4,35 @@
 //! turning the little-endian `f64` byte columns returned here into NumPy arrays.
 //!
 //! Errors of the library (a negative mass, an unknown road class, an unwritable path, ...)
-//! become `ridesim.RidesimError` (a `ValueError`) with the library's one-line message.
+//! become `ridesim.RidesimError` (a `ValueError`) with the library's one-line message, shown as
+//! the command line shows it ([`ridesim_sim::output::one_line`]: numbers readable, one line).
+//!
+//! Long calls (a drive, a road, a sweep) run on a worker thread with the GIL released while the
+//! calling thread looks for signals every [`SIGNAL_POLL`]: Ctrl-C cancels the work through the
+//! library's [`CancelToken`] (the one the command line's signal handler uses) and the call
+//! raises `KeyboardInterrupt` within milliseconds, leaving no file behind ([`interruptible`]).
 
 use pyo3::create_exception;
 use pyo3::exceptions::PyValueError;
+use pyo3::panic::PanicException;
 use pyo3::prelude::*;
-use pyo3::types::{PyBytes, PyDict, PyList};
+use pyo3::types::{PyByteArray, PyDict, PyList};
 use ridesim_model::ModelOptions;
 use ridesim_record::{SignalEncoding, decode_message, schema_text};
 use ridesim_road::{AnalysisOptions, CoherenceModel, Iso8608Class, analyze, generate};
 use ridesim_sim::spectra::PsdCollector;
 use ridesim_sim::study::{Study, StudyCase, StudyOptions, StudyRoad, metrics};
 use ridesim_sim::{
-    Drive, DriveLength, DriveSettings, McapRecording, Observers, RecordingOptions, RoadOverrides,
-    RoadSource, SeriesCollector, select_cases, select_models,
+    CancelToken, Drive, DriveLength, DriveSettings, McapRecording, Observers, RecordingOptions,
+    RoadOverrides, RoadSource, SeriesCollector, SimError, SimResult, select_cases, select_models,
 };
 use ridesim_solver::{Contact, Observer, Scheme};
 use serde_json::Value;
 use std::collections::BTreeMap;
+use std::panic::AssertUnwindSafe;
 use std::path::PathBuf;
+use std::sync::{Arc, Condvar, Mutex, PoisonError};
+use std::time::Duration;
 
 create_exception!(
     ridesim,
@@ -31,8 +41,101 @@ create_exception!(
     "A ridesim input or run error, with the library's one-line message (field, value, unit)."
 );
 
+/// A `RidesimError` with `e`'s message on one line, numbers readable.
 fn err(e: impl std::fmt::Display) -> PyErr {
-    RidesimError::new_err(e.to_string())
+    RidesimError::new_err(ridesim_sim::output::one_line(&e.to_string()))
+}
+
+/// A library error as a `RidesimError`; the library's front-end neutral refusal to replace an
+/// output says how to ask for it in Python's terms.
+fn sim_err(e: SimError) -> PyErr {
+    let mut msg = ridesim_sim::output::one_line(&e.to_string());
+    if e.refuses_replacing() {
+        msg.push_str(" (pass overwrite=True to replace it)");
+    }
+    RidesimError::new_err(msg)
+}
+
+/// How often a call waiting for its work looks for a signal (Ctrl-C).
+const SIGNAL_POLL: Duration = Duration::from_millis(20);
+
+/// How long an interrupted call waits for its work to stop before it raises all the same.
+const CANCEL_GRACE: Duration = Duration::from_millis(200);
+
+/// What a worker hands back: its result, or its panic.
+type Handed<T> = Mutex<Option<std::thread::Result<SimResult<T>>>>;
+
+/// Runs `work` on a worker thread with the GIL released, while the calling thread looks for
+/// signals every [`SIGNAL_POLL`] (`Python::check_signals`: on the main thread, a pending Ctrl-C
+/// runs Python's SIGINT handler, which raises `KeyboardInterrupt`; on other threads it does
+/// nothing, as Python delivers signals to the main thread only).
+///
+/// When a signal handler raises, the work's [`CancelToken`] is cancelled and the handler's
+/// exception is raised, whatever the work returns. Drives look at the token every few thousand
+/// steps and studies before each run as well, so the work has stopped within milliseconds, and
+/// what it made is dropped unfinished (its temporary files removed, no output installed). A
+/// phase that cannot stop (generating a very long road) is given [`CANCEL_GRACE`] and then left
+/// to finish in the background: it looks at the token before it creates anything, and then
+/// drops what it made. At interpreter exit [`remove_temporaries`] removes whatever such a
+/// worker may still hold.
+fn interruptible<T: Send + 'static>(
+    py: Python<'_>,
+    work: impl FnOnce(&CancelToken) -> SimResult<T> + Send + 'static,
+) -> PyResult<T> {
+    let token = CancelToken::new();
+    let handed: Arc<(Handed<T>, Condvar)> = Arc::new((Mutex::new(None), Condvar::new()));
+    {
+        let (token, handed) = (token.clone(), handed.clone());
+        std::thread::Builder::new()
+            .name("ridesim-worker".into())
+            .spawn(move || {
+                let result = std::panic::catch_unwind(AssertUnwindSafe(|| work(&token)));
+                *handed.0.lock().unwrap_or_else(PoisonError::into_inner) = Some(result);
+                handed.1.notify_all();
+            })
+            .map_err(|e| err(format!("cannot start a worker thread: {e}")))?;
+    }
+    let wait = |timeout: Duration| {
+        py.detach(|| {
+            let guard = handed.0.lock().unwrap_or_else(PoisonError::into_inner);
+            let (mut guard, _) = handed
+                .1
+                .wait_timeout_while(guard, timeout, |r| r.is_none())
+                .unwrap_or_else(PoisonError::into_inner);
+            guard.take()
+        })
+    };
+    loop {
+        if let Some(result) = wait(SIGNAL_POLL) {
+            return match result {
+                Ok(r) => r.map_err(sim_err),
+                Err(panic) => {
+                    let what = panic
+                        .downcast_ref::<&str>()
+                        .map(|s| s.to_string())
+                        .or_else(|| panic.downcast_ref::<String>().cloned())
+                        .unwrap_or_default();
+                    Err(PanicException::new_err(format!(
+                        "ridesim: internal error (a panic): {what}"
+                    )))
+                }
+            };
+        }
+        if let Err(e) = py.check_signals() {
+            token.cancel();
+            // The work's result, if it comes within the grace, is dropped here (and else by
+            // the worker itself): an interrupted call returns nothing.
+            drop(wait(CANCEL_GRACE));
+            return Err(e);
+        }
+    }
+}
+
+/// Removes every temporary file ridesim registered in this process (an interrupted call's
+/// worker still winding down) and refuses new ones: called at interpreter exit.
+#[pyfunction]
+fn remove_temporaries() -> usize {
+    ridesim_sim::remove_all_temporaries()
 }
 
 /// JSON as Python objects (dicts, lists, floats, ints, strings, None).
@@ -67,13 +170,17 @@ fn to_py<'py>(py: Python<'py>, v: &Value) -> PyResult<Bound<'py, PyAny>> {
     })
 }
 
-/// A column of floats as little-endian bytes (NumPy `frombuffer(..., "<f8")` on the Python side).
-fn f64_bytes<'py>(py: Python<'py>, v: &[f64]) -> Bound<'py, PyBytes> {
-    let mut b = Vec::with_capacity(8 * v.len());
-    for x in v {
-        b.extend_from_slice(&x.to_le_bytes());
-    }
-    PyBytes::new(py, &b)
+/// A column of floats as a `bytearray` of little-endian `f64`, written in place (no
+/// intermediate copy). The Python side views it as a writable NumPy array without copying
+/// (`numpy.frombuffer(..., "<f8")` on a mutable buffer), so a column costs its size once.
+fn f64_bytes<'py>(py: Python<'py>, v: &[f64]) -> PyResult<Bound<'py, PyByteArray>> {
+    // A failed allocation is Python's MemoryError.
+    PyByteArray::new_with(py, 8 * v.len(), |b| {
+        for (chunk, x) in b.chunks_exact_mut(8).zip(v) {
+            chunk.copy_from_slice(&x.to_le_bytes());
+        }
+        Ok(())
+    })
 }
 
 fn road_class(text: &str) -> PyResult<Iso8608Class> {
@@ -192,50 +299,59 @@ fn road<'py>(
         0.5 * (v.front_track_m + v.rear_track_m)
     });
     if !(track_m.is_finite() && track_m > 0.0) {
-        return Err(err(format!("track_m must be > 0 m, got {track_m} m")));
+        return Err(err(format!(
+            "track_m must be > 0 m, got {} m",
+            ridesim_sim::output::fmt_value(track_m)
+        )));
     }
     let source = road_source(road, road_class, &overrides)?;
     let out = PyDict::new(py);
-    let profile = match &source {
-        RoadSource::Generator { spec, .. } => {
-            out.set_item(
-                "spec",
-                to_py(py, &serde_json::to_value(spec).map_err(err)?)?,
-            )?;
-            py.detach(|| generate(spec, track_m)).map_err(err)?
+    match &source {
+        RoadSource::Generator { spec, .. } => out.set_item(
+            "spec",
+            to_py(py, &serde_json::to_value(spec).map_err(err)?)?,
+        )?,
+        RoadSource::Profile(p) => out.set_item("spec", to_py(py, &p.to_json())?)?,
+    }
+    let (profile, analysis) = interruptible(py, move |cancel| {
+        let profile = match &source {
+            RoadSource::Generator { spec, .. } => std::sync::Arc::new(generate(spec, track_m)?),
+            RoadSource::Profile(p) => p.profile.clone(),
+        };
+        if cancel.is_cancelled() {
+            return Err(SimError::Cancelled);
         }
-        RoadSource::Profile(p) => {
-            out.set_item("spec", to_py(py, &p.to_json())?)?;
-            (*p.profile).clone()
-        }
-    };
+        let analysis = analyze_profile
+            .then(|| analyze(&profile, &AnalysisOptions::default()))
+            .transpose()?;
+        Ok((profile, analysis))
+    })?;
     let x: Vec<f64> = (0..profile.left_m.len())
         .map(|i| i as f64 * profile.dx_m)
         .collect();
     out.set_item("dx_m", profile.dx_m)?;
-    out.set_item("x_m", f64_bytes(py, &x))?;
-    out.set_item("left_m", f64_bytes(py, &profile.left_m))?;
-    out.set_item("right_m", f64_bytes(py, &profile.right_m))?;
-    if analyze_profile {
-        let a = py
-            .detach(|| analyze(&profile, &AnalysisOptions::default()))
-            .map_err(err)?;
+    out.set_item("x_m", f64_bytes(py, &x)?)?;
+    drop(x);
+    out.set_item("left_m", f64_bytes(py, &profile.left_m)?)?;
+    out.set_item("right_m", f64_bytes(py, &profile.right_m)?)?;
+    if let Some(a) = analysis {
         let mut v = serde_json::to_value(&a).map_err(err)?;
         if let Some(m) = v.as_object_mut() {
             m.remove("psd");
         }
         out.set_item("analysis", to_py(py, &v)?)?;
         let psd = PyDict::new(py);
-        psd.set_item("n_cycles_per_m", f64_bytes(py, &a.psd.n_cycles_per_m))?;
-        psd.set_item("left_m3", f64_bytes(py, &a.psd.left_m3))?;
-        psd.set_item("right_m3", f64_bytes(py, &a.psd.right_m3))?;
+        psd.set_item("n_cycles_per_m", f64_bytes(py, &a.psd.n_cycles_per_m)?)?;
+        psd.set_item("left_m3", f64_bytes(py, &a.psd.left_m3)?)?;
+        psd.set_item("right_m3", f64_bytes(py, &a.psd.right_m3)?)?;
         out.set_item("psd", psd)?;
     }
     Ok(out)
 }
 
 /// One drive: the summary (as `ridesim drive --summary-json` writes it), optionally the
-/// spectral expectation, and the time history (the `--timeseries` columns) as byte columns.
+/// spectral expectation, and the time history (the `--timeseries` columns) as `bytearray`
+/// columns, at most `ridesim_sim::timeseries::MAX_SERIES_BYTES` (refused before the drive).
 #[pyfunction]
 #[pyo3(signature = (*, road_class=None, speed_kmh=72.0, scenario=None, vehicle=None, tires=None,
     road=None, length_m=None, duration_s=None, seed=None, model="paper", integrator="newmark",
@@ -297,85 +413,96 @@ fn drive<'py>(
     let rung = rung(model)?;
     let settings = settings(integrator, dt_s, contact, settle_s)?;
     let drive =
-        Drive::with_model(case, source, speed_kmh, length, &settings, &rung).map_err(err)?;
+        Drive::with_model(case, source, speed_kmh, length, &settings, &rung).map_err(sim_err)?;
     if let Some(p) = &mcap {
-        ridesim_sim::output::check_output_folder(p).map_err(err)?;
+        ridesim_sim::output::check_output_folder(p).map_err(sim_err)?;
     }
+    // Checked even when nothing uses it (no series, no recording): a NaN is refused, not ignored.
+    if let Some(r) = record_rate_hz {
+        ridesim_sim::record::check_rate("record_rate_hz", r, drive.settings.dt_s)
+            .map_err(sim_err)?;
+    }
+    // Sized up front: a series beyond the library's bound is refused before any work.
     let mut collector = if series {
-        Some(SeriesCollector::new(drive.settings.dt_s, record_rate_hz).map_err(err)?)
+        Some(SeriesCollector::for_drive(&drive, record_rate_hz).map_err(sim_err)?)
     } else {
         None
     };
-    let mut psd_collector = psd.then(|| PsdCollector::new(&drive));
-    let (json, columns, psd_columns) = py
-        .detach(|| -> Result<_, ridesim_sim::SimError> {
-            let profile = drive.profile()?;
-            let mut recorder = mcap
-                .as_ref()
-                .map(|p| {
-                    let options = RecordingOptions {
-                        path: p.clone(),
-                        record_rate_hz,
-                        scene_rate_hz: None,
-                        overwrite,
-                        max_bytes: None,
-                        signal_encoding,
-                    };
-                    McapRecording::start(&options, &drive, &profile, None)
-                })
-                .transpose()?;
-            let outcome = {
-                let mut all = Observers(Vec::<&mut dyn Observer>::new());
-                if let Some(c) = collector.as_mut() {
-                    all.0.push(c);
-                }
-                if let Some(r) = recorder.as_mut() {
-                    all.0.push(r);
-                }
-                if let Some(p) = psd_collector.as_mut() {
-                    all.0.push(p);
-                }
-                drive.run(&profile, &mut all, None)
-            };
-            let outcome = match outcome {
-                Ok(o) => o,
-                Err(e) => {
-                    if let Some(f) = recorder.as_mut().and_then(McapRecording::take_failure) {
-                        return Err(ridesim_sim::SimError::from(f));
-                    }
-                    return Err(e);
-                }
-            };
-            let expected = if spectral { drive.spectral() } else { None };
-            let json = drive.summary_json(&outcome, expected.as_ref());
-            if let Some(r) = recorder {
-                r.finish(&json)?;
-            }
-            let psd_columns = psd_collector
-                .as_ref()
-                .map(|c| ridesim_sim::spectra::drive_psd(&drive, c, psd_segment_s))
-                .transpose()?;
-            Ok((
-                json,
-                collector.map(SeriesCollector::into_columns),
-                psd_columns,
-            ))
-        })
-        .map_err(err)?;
-    let out = to_py(py, &json)?.cast_into::<PyDict>()?;
-    if let Some(columns) = columns {
-        let s = PyDict::new(py);
-        for (name, values) in &columns {
-            s.set_item(name, f64_bytes(py, values))?;
-        }
-        out.set_item("series", s)?;
+    if psd {
+        ridesim_sim::spectra::check_psd_segment(psd_segment_s).map_err(sim_err)?;
     }
-    if let Some(columns) = psd_columns {
-        let s = PyDict::new(py);
-        for (name, values) in &columns {
-            s.set_item(name, f64_bytes(py, values))?;
+    let mut psd_collector = psd.then(|| PsdCollector::new(&drive));
+    let (json, columns, psd_columns) = interruptible(py, move |cancel| {
+        let profile = drive.profile()?;
+        if cancel.is_cancelled() {
+            return Err(SimError::Cancelled);
         }
-        out.set_item("psd", s)?;
+        let mut recorder = mcap
+            .as_ref()
+            .map(|p| {
+                let options = RecordingOptions {
+                    path: p.clone(),
+                    record_rate_hz,
+                    scene_rate_hz: None,
+                    overwrite,
+                    max_bytes: None,
+                    signal_encoding,
+                };
+                McapRecording::start(&options, &drive, &profile, Some(cancel))
+            })
+            .transpose()?;
+        let outcome = {
+            let mut all = Observers(Vec::<&mut dyn Observer>::new());
+            if let Some(c) = collector.as_mut() {
+                all.0.push(c);
+            }
+            if let Some(r) = recorder.as_mut() {
+                all.0.push(r);
+            }
+            if let Some(p) = psd_collector.as_mut() {
+                all.0.push(p);
+            }
+            drive.run(&profile, &mut all, Some(cancel))
+        };
+        let outcome = match outcome {
+            Ok(o) => o,
+            Err(e) => {
+                if let Some(f) = recorder.as_mut().and_then(McapRecording::take_failure) {
+                    return Err(SimError::from(f));
+                }
+                return Err(e);
+            }
+        };
+        // Interrupted: nothing is finished (the recorder's temporary file goes with it).
+        if cancel.is_cancelled() {
+            return Err(SimError::Cancelled);
+        }
+        let expected = if spectral { drive.spectral() } else { None };
+        let json = drive.summary_json(&outcome, expected.as_ref());
+        if let Some(r) = recorder {
+            r.finish(&json)?;
+        }
+        let psd_columns = psd_collector
+            .as_ref()
+            .map(|c| ridesim_sim::spectra::drive_psd(&drive, c, psd_segment_s))
+            .transpose()?;
+        Ok((
+            json,
+            collector.map(SeriesCollector::into_columns),
+            psd_columns,
+        ))
+    })?;
+    let out = to_py(py, &json)?.cast_into::<PyDict>()?;
+    // Each column is freed as soon as its bytearray holds it: the memory peak is the series
+    // plus one column, not twice the series.
+    for (key, columns) in [("series", columns), ("psd", psd_columns)] {
+        if let Some(columns) = columns {
+            let s = PyDict::new(py);
+            for (name, values) in columns {
+                s.set_item(name, f64_bytes(py, &values)?)?;
+            }
+            out.set_item(key, s)?;
+        }
     }
     Ok(out)
 }
@@ -414,7 +541,7 @@ fn frf<'py>(
         d.set_item("name", &c.name)?;
         let cols = PyDict::new(py);
         for (name, values) in ridesim_sim::spectra::frf_columns(&m, &f_hz) {
-            cols.set_item(name, f64_bytes(py, &values))?;
+            cols.set_item(name, f64_bytes(py, &values)?)?;
         }
         d.set_item("columns", cols)?;
         out.append(d)?;
@@ -469,11 +596,16 @@ fn compare<'py>(
     if let Some(l) = length_m {
         study.length_m = l;
     }
-    let options = StudyOptions {
-        serial,
-        ..StudyOptions::default()
-    };
-    let result = py.detach(|| study.run(&options)).map_err(err)?;
+    // The library's checks (empty lists, a repeated model, speed, seed, scenario or class,
+    // the run limit) before any work, as on the command line.
+    study.check().map_err(sim_err)?;
+    let result = interruptible(py, move |cancel| {
+        study.run(&StudyOptions {
+            serial,
+            cancel: Some(cancel),
+            ..StudyOptions::default()
+        })
+    })?;
     let rows = PyList::empty(py);
     if aggregate {
         for a in &result.aggregates {
@@ -576,6 +708,27 @@ fn leaf_values(v: &Value, values: &mut Vec<f64>, shape: &mut u64) {
     }
 }
 
+/// Every topic of an MCAP file, sorted: from its summary's channels, or (a file without a
+/// summary) from the channels of its messages.
+fn file_topics(bytes: &[u8]) -> Vec<String> {
+    let mut topics = std::collections::BTreeSet::new();
+    match mcap::Summary::read(bytes) {
+        Ok(Some(summary)) => {
+            topics.extend(summary.channels.values().map(|c| c.topic.clone()));
+        }
+        _ => {
+            if let Ok(stream) = mcap::MessageStream::new(bytes) {
+                topics.extend(
+                    stream
+                        .map_while(Result::ok)
+                        .map(|m| m.channel.topic.clone()),
+                );
+            }
+        }
+    }
+    topics.into_iter().collect()
+}
+
 /// The signals of a ridesim MCAP file as columns: per topic (all JSON and CDR topics but the
 /// 3D scene by default, or those named), `log_time_s` (from the first message of the file) and
 /// every numeric or boolean field by its dotted path; a field missing from a message is NaN.
@@ -648,7 +801,7 @@ fn read_mcap<'py>(
             return Err(format!(
                 "topic {missing} has no JSON or CDR messages in {} (topics: {})",
                 path.display(),
-                by_topic.keys().cloned().collect::<Vec<_>>().join(", ")
+                file_topics(&bytes).join(", ")
             ));
         }
         Ok(by_topic)
@@ -657,9 +810,9 @@ fn read_mcap<'py>(
     let out = PyDict::new(py);
     for (topic, (times, cols)) in &by_topic {
         let d = PyDict::new(py);
-        d.set_item("log_time_s", f64_bytes(py, times))?;
+        d.set_item("log_time_s", f64_bytes(py, times)?)?;
         for (name, values) in cols {
-            d.set_item(name, f64_bytes(py, values))?;
+            d.set_item(name, f64_bytes(py, values)?)?;
         }
         out.set_item(topic, d)?;
     }
@@ -687,5 +840,6 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(read_mcap, m)?)?;
     m.add_function(wrap_pyfunction!(frf, m)?)?;
     m.add_function(wrap_pyfunction!(model_names, m)?)?;
+    m.add_function(wrap_pyfunction!(remove_temporaries, m)?)?;
     Ok(())
 }

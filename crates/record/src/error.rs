@@ -19,8 +19,10 @@ pub enum RecordError {
         /// The underlying error.
         source: std::io::Error,
     },
-    /// The target file exists and overwriting was not allowed.
-    #[error("MCAP file {} already exists (use --force to overwrite it)", path.display())]
+    /// The target file exists and overwriting was not allowed. The message is front-end
+    /// neutral: the front end says how to allow it (the command line's `--force`, the Python
+    /// package's `overwrite=True`).
+    #[error("MCAP file {} already exists", path.display())]
     Exists {
         /// The existing file.
         path: PathBuf,

@@ -242,7 +242,10 @@ impl Drive {
         if speed_kmh > MAX_SPEED_KMH {
             return Err(SimError::invalid(
                 "speed_kmh",
-                format!("must be <= {MAX_SPEED_KMH} km/h, got {speed_kmh} km/h"),
+                format!(
+                    "must be <= {MAX_SPEED_KMH} km/h, got {} km/h",
+                    crate::output::fmt_value(speed_kmh)
+                ),
             ));
         }
         let dt = positive("dt_s", settings.dt_s, "s")?;
@@ -270,7 +273,10 @@ impl Drive {
         if !(settle_s.is_finite() && settle_s >= 0.0) {
             return Err(SimError::invalid(
                 "settle_s",
-                format!("must be >= 0 s, got {settle_s} s"),
+                format!(
+                    "must be >= 0 s, got {} s",
+                    crate::output::fmt_value(settle_s)
+                ),
             ));
         }
         let model = Model::new(&case.vehicle, settings.model_options())?;

@@ -47,6 +47,12 @@ pub enum SimError {
         /// The problem.
         message: String,
     },
+    /// An output exists and replacing it was not asked for. The message names the output and
+    /// stays front-end neutral: each front end adds how to ask for replacing (the command
+    /// line's `--force`, the Python package's `overwrite=True`); see
+    /// [`SimError::refuses_replacing`].
+    #[error("{0}")]
+    Exists(String),
     /// The work was cancelled through a [`crate::CancelToken`].
     #[error("cancelled")]
     Cancelled,
@@ -62,6 +68,16 @@ impl SimError {
             option: option.into(),
             message: message.into(),
         }
+    }
+
+    /// Whether this is the refusal to replace an existing output ([`SimError::Exists`], or the
+    /// recorder's [`ridesim_record::RecordError::Exists`]): the front end then says how to ask
+    /// for replacing, in its own terms.
+    pub fn refuses_replacing(&self) -> bool {
+        matches!(
+            self,
+            SimError::Exists(_) | SimError::Record(ridesim_record::RecordError::Exists { .. })
+        )
     }
 
     /// An [`SimError::Io`] that names what was being done.
@@ -81,7 +97,10 @@ pub(crate) fn positive(option: &str, value: f64, unit: &str) -> SimResult<f64> {
         let sp = if unit.is_empty() { "" } else { " " };
         Err(SimError::invalid(
             option,
-            format!("must be > 0{sp}{unit}, got {value}{sp}{unit}"),
+            format!(
+                "must be > 0{sp}{unit}, got {}{sp}{unit}",
+                crate::output::fmt_value(value)
+            ),
         ))
     }
 }

@@ -16,8 +16,9 @@
 //!   marker file [`REPORT_MARKER`] that ridesim writes into each report folder.
 //!
 //! Plus the helpers for messages about user-supplied values: [`fmt_value`] (numbers that stay
-//! readable, 1e308 rather than 309 digits) and [`escape_control`] (no control character from a
-//! file name reaches the terminal).
+//! readable, 1e308 rather than 309 digits), [`escape_control`] (no control character from a
+//! file name reaches the terminal), and [`one_line`], which every front end applies to an error
+//! message (both, and [`readable_numbers`] for numbers already in the text).
 
 use crate::CancelToken;
 use crate::cancel::{TemporaryGuard, create_temporary};
@@ -67,6 +68,55 @@ pub fn escape_control(s: &str) -> String {
         }
     }
     out
+}
+
+/// `text` with every number written out in more than 24 characters (`{}` of 1e308 is 309
+/// digits) rewritten in exponent form by [`fmt_value`]; shorter ones (every u64 seed) stay as
+/// they are.
+///
+/// ```
+/// use ridesim_sim::output::readable_numbers;
+/// let huge = format!("got {} km/h, seed 18446744073709551615", 1e308);
+/// assert_eq!(readable_numbers(&huge), "got 1e308 km/h, seed 18446744073709551615");
+/// assert_eq!(readable_numbers(&format!("x {}", 1e-30)), "x 1e-30");
+/// ```
+pub fn readable_numbers(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    let chars: Vec<char> = text.chars().collect();
+    let mut i = 0;
+    while i < chars.len() {
+        let starts = chars[i].is_ascii_digit()
+            && (i == 0 || !(chars[i - 1].is_alphanumeric() || chars[i - 1] == '.'));
+        if starts {
+            let mut j = i;
+            while j < chars.len() && (chars[j].is_ascii_digit() || chars[j] == '.') {
+                j += 1;
+            }
+            let token: String = chars[i..j].iter().collect();
+            match token.parse::<f64>() {
+                Ok(v) if token.len() > 24 => out.push_str(&fmt_value(v)),
+                _ => out.push_str(&token),
+            }
+            i = j;
+        } else {
+            out.push(chars[i]);
+            i += 1;
+        }
+    }
+    out
+}
+
+/// An error message as every front end shows it (the command line on stderr, the Python
+/// package in its exceptions): on one line (newlines become spaces), control characters
+/// escaped ([`escape_control`]) and numbers readable ([`readable_numbers`]).
+///
+/// ```
+/// use ridesim_sim::output::one_line;
+/// let text = format!("speed_kmh must be <= 1000 km/h,\ngot {} km/h", 1e300);
+/// assert_eq!(one_line(&text), "speed_kmh must be <= 1000 km/h, got 1e300 km/h");
+/// ```
+pub fn one_line(text: &str) -> String {
+    readable_numbers(&escape_control(&text.replace('\n', " ")))
 }
 
 /// A temporary path next to `path` (same folder, so the final rename is atomic).
@@ -126,8 +176,8 @@ pub fn check_output_target(path: &Path, overwrite: bool) -> SimResult<()> {
             if overwrite {
                 Ok(())
             } else {
-                Err(SimError::Inconsistent(format!(
-                    "output file {} already exists (use --force to replace it)",
+                Err(SimError::Exists(format!(
+                    "output file {} already exists",
                     path.display()
                 )))
             }
@@ -521,8 +571,8 @@ pub fn check_replaceable(target: &Path, replace: bool) -> SimResult<()> {
         )));
     }
     if !replace {
-        return Err(SimError::Inconsistent(format!(
-            "output folder {} already holds a report (use --force to replace it)",
+        return Err(SimError::Exists(format!(
+            "output folder {} already holds a report",
             target.display()
         )));
     }
@@ -746,6 +796,12 @@ mod tests {
         assert_eq!(fs::read(&p).unwrap(), b"y");
         let e = AtomicFile::create(&p, false, None).err().unwrap();
         assert!(e.to_string().contains("already exists"), "{e}");
+        // Front-end neutral: each front end says how to ask for replacing (`--force`,
+        // `overwrite=True`).
+        assert!(
+            e.refuses_replacing() && !e.to_string().contains("--force"),
+            "{e}"
+        );
         // A file that appears while writing is not replaced without overwrite.
         let q = d.join("b.csv");
         let mut f = AtomicFile::create(&q, false, None).unwrap();
@@ -799,7 +855,8 @@ mod tests {
         s.install().unwrap();
         assert_eq!(read_marker(&rep).unwrap(), ["mcap/a.mcap", "report.md"]);
         let e = StagedDir::create(&rep, false, None).unwrap_err();
-        assert!(e.to_string().contains("--force"), "{e}");
+        assert!(e.refuses_replacing(), "{e}");
+        assert!(e.to_string().ends_with("already holds a report"), "{e}");
         StagedDir::create(&rep, true, None)
             .unwrap()
             .install()

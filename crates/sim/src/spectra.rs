@@ -70,6 +70,25 @@ impl Observer for PsdCollector {
     }
 }
 
+/// Checks a Welch segment length `segment_s` of [`drive_psd`] (before the drive, so that a bad
+/// one is refused before any work).
+///
+/// # Errors
+/// A length ≤ 0 s or not finite, named `psd_segment_s`.
+pub fn check_psd_segment(segment_s: f64) -> SimResult<f64> {
+    if segment_s.is_finite() && segment_s > 0.0 {
+        Ok(segment_s)
+    } else {
+        Err(SimError::invalid(
+            "psd_segment_s",
+            format!(
+                "must be > 0 s, got {} s",
+                crate::output::fmt_value(segment_s)
+            ),
+        ))
+    }
+}
+
 /// The PSD table of a drive: `f_hz`, then for each signal the Welch estimate of the simulation
 /// (`tire_load_fl_n2_per_hz`, ..., `heave_acc_m2_s4_per_hz`, `heave_acc_wk_m2_s4_per_hz`,
 /// `roll_acc_rad2_s4_per_hz`, `pitch_acc_rad2_s4_per_hz`) and the linear model's response PSD on
@@ -85,11 +104,7 @@ pub fn drive_psd(
     collected: &PsdCollector,
     segment_s: f64,
 ) -> SimResult<Vec<(String, Vec<f64>)>> {
-    if !(segment_s.is_finite() && segment_s > 0.0) {
-        return Err(SimError::Inconsistent(format!(
-            "psd_segment_s must be > 0 s, got {segment_s} s"
-        )));
-    }
+    check_psd_segment(segment_s)?;
     let dt = drive.settings.dt_s;
     let samples = ((segment_s / dt).floor() as usize).max(64);
     let mut cols: Vec<(String, Vec<f64>)> = Vec::new();

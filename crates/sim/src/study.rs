@@ -8,6 +8,7 @@ use crate::case::{Case, select_cases};
 use crate::drive::{Drive, DriveLength, DriveSettings, NoObserver};
 use crate::error::{SimError, SimResult, positive};
 use crate::ladder::{HEADLINE_MODEL, ModelRung, builtin_models};
+use crate::output::fmt_value;
 use crate::record::RecordingOptions;
 use crate::road_source::RoadSource;
 use crate::stats::mean_ci95;
@@ -16,7 +17,7 @@ use ridesim_model::Wheel;
 use ridesim_road::{Iso8608Class, RoadSpec, TwoTrackProfile};
 use ridesim_solver::DriveSummary;
 use serde::{Deserialize, Serialize};
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashSet};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -135,7 +136,8 @@ impl Study {
     /// Checks the lists and values (before any work).
     ///
     /// # Errors
-    /// Empty lists, a speed or length ≤ 0, duplicate labels, more than [`MAX_RUNS`] runs.
+    /// Empty lists, a speed or length ≤ 0, a list naming an item twice (a model, a speed, a
+    /// seed; a tire-set or road label, so a scenario or class), more than [`MAX_RUNS`] runs.
     pub fn check(&self) -> SimResult<()> {
         self.check_within(
             MAX_RUNS,
@@ -192,7 +194,32 @@ impl Study {
             if !(v.is_finite() && v > 0.0) {
                 return Err(SimError::invalid(
                     "speeds_kmh",
-                    format!("must be > 0 km/h, got {v} km/h"),
+                    format!("must be > 0 km/h, got {} km/h", fmt_value(v)),
+                ));
+            }
+        }
+        // A repeated seed or speed would run (and weigh in the aggregates) the same drives
+        // twice; every caller (command line, Python, a study spec) is refused here. Hashed:
+        // a list may be as long as the run limit.
+        let mut seen = HashSet::with_capacity(self.speeds_kmh.len());
+        for &v in &self.speeds_kmh {
+            // 0.0 and -0.0 are refused above, so the bits identify the speed.
+            if !seen.insert(v.to_bits()) {
+                return Err(SimError::invalid(
+                    "speeds_kmh",
+                    format!(
+                        "lists {} km/h twice (each speed may appear once)",
+                        fmt_value(v)
+                    ),
+                ));
+            }
+        }
+        let mut seen = HashSet::with_capacity(self.seeds.len());
+        for &s in &self.seeds {
+            if !seen.insert(s) {
+                return Err(SimError::invalid(
+                    "seeds",
+                    format!("lists seed {s} twice (each seed may appear once)"),
                 ));
             }
         }
@@ -1063,6 +1090,53 @@ mod tests {
         assert_eq!(s.run_count(), MAX_RUNS + 1);
         let e = s.run(&StudyOptions::default()).unwrap_err().to_string();
         assert!(e.contains("more than the 100000"), "{e}");
+    }
+
+    #[test]
+    fn repeated_seeds_speeds_and_labels_are_refused() {
+        let refused = |s: &Study| s.check().unwrap_err().to_string();
+        let mut s = small();
+        s.seeds = vec![1, 2, 1];
+        let e = refused(&s);
+        assert!(e.starts_with("seeds ") && e.contains("seed 1 twice"), "{e}");
+        let mut s = small();
+        s.speeds_kmh = vec![50.0, 80.0, 50.0];
+        let e = refused(&s);
+        assert!(
+            e.starts_with("speeds_kmh ") && e.contains("50 km/h twice"),
+            "{e}"
+        );
+        let mut s = small();
+        s.speeds_kmh = vec![1e300, 1e300];
+        assert!(refused(&s).contains("1e300 km/h twice"), "{}", refused(&s));
+        let mut s = small();
+        s.cases.push(s.cases[0].clone());
+        assert!(
+            refused(&s).contains("share the label `S1`"),
+            "{}",
+            refused(&s)
+        );
+        let mut s = small();
+        s.roads.push(s.roads[0].clone());
+        assert!(refused(&s).contains("share the label"), "{}", refused(&s));
+        let mut s = small();
+        s.models.push(s.models[0].clone());
+        assert!(refused(&s).contains("twice"), "{}", refused(&s));
+        // The run refuses them before any work; distinct lists still pass.
+        let mut s = small();
+        s.seeds = vec![7, 7];
+        assert!(s.run(&StudyOptions::default()).is_err());
+        assert!(small().check().is_ok());
+        // A long list of distinct seeds is checked quickly (hashed, not pairwise).
+        let mut s = small();
+        s.cases.truncate(1);
+        s.roads.truncate(1);
+        s.models.truncate(1);
+        s.speeds_kmh = vec![50.0];
+        s.seeds = (0..MAX_RUNS as u64).collect();
+        let t = Instant::now();
+        assert!(s.check().is_ok());
+        assert!(t.elapsed().as_secs_f64() < 1.0);
     }
 
     #[test]

@@ -5,7 +5,7 @@
 
 use crate::CancelToken;
 use crate::error::{SimError, SimResult};
-use crate::output::AtomicFile;
+use crate::output::{AtomicFile, fmt_value};
 use crate::record::{Decimator, check_rate};
 use ridesim_model::Wheel;
 use ridesim_solver::{Flow, Observer, ObserverError, StepSample, WkFilter};
@@ -153,15 +153,28 @@ impl RowBuilder {
     }
 }
 
+/// Largest in-memory time series ([`SeriesCollector`]), bytes: 2 GB of `f64` samples (all
+/// columns together; at every step of 1 ms, 44 columns, about 5.7 simulated hours: 410 km at
+/// 72 km/h). A longer history is refused before the drive starts; decimate it
+/// (`record_rate_hz`) or stream it to a file (`ridesim drive --timeseries`), which has no
+/// such bound.
+pub const MAX_SERIES_BYTES: u64 = 2_000_000_000;
+
 /// Keeps the time history of a drive in memory, one vector per column of [`columns`] (for the
-/// Python package and other programs that want arrays rather than a file).
+/// Python package and other programs that want arrays rather than a file), at most
+/// [`MAX_SERIES_BYTES`].
 pub struct SeriesCollector {
     rows: RowBuilder,
     data: Vec<Vec<f64>>,
+    /// Most rows accepted ([`MAX_SERIES_BYTES`]).
+    max_rows: usize,
 }
 
 impl SeriesCollector {
-    /// Collects a drive with time step `dt_s`, every step or, with `rate_hz`, at that rate.
+    /// Collects a drive with time step `dt_s`, every step or, with `rate_hz`, at that rate. The
+    /// columns grow as the drive runs; a drive that would exceed [`MAX_SERIES_BYTES`] fails at
+    /// that point. Prefer [`SeriesCollector::for_drive`], which refuses it before any work and
+    /// allocates the columns once, at their final size.
     ///
     /// # Errors
     /// A bad rate (named `record_rate_hz`, with its unit).
@@ -170,10 +183,48 @@ impl SeriesCollector {
             Some(r) => check_rate("record_rate_hz", r, dt_s)?,
             None => 1.0 / dt_s,
         };
+        let n = columns().len();
         Ok(SeriesCollector {
             rows: RowBuilder::new(dt_s, rate),
-            data: vec![Vec::new(); columns().len()],
+            data: vec![Vec::new(); n],
+            max_rows: (MAX_SERIES_BYTES / (8 * n as u64)) as usize,
         })
+    }
+
+    /// Collects `drive` (every step, or at `rate_hz`), refusing up front a series larger than
+    /// [`MAX_SERIES_BYTES`] with a one-line error naming the samples, the bytes and the limit.
+    /// The columns are allocated once at their final length: no growth, so the memory peak is
+    /// the series itself.
+    ///
+    /// # Errors
+    /// A bad rate (`record_rate_hz`); a series beyond [`MAX_SERIES_BYTES`].
+    pub fn for_drive(drive: &crate::Drive, rate_hz: Option<f64>) -> SimResult<SeriesCollector> {
+        let dt_s = drive.settings.dt_s;
+        let mut c = SeriesCollector::new(dt_s, rate_hz)?;
+        let rows = Self::rows_of(drive.steps, dt_s, rate_hz.unwrap_or(1.0 / dt_s));
+        let n = c.data.len() as u64;
+        let bytes = rows.saturating_mul(8 * n);
+        if bytes > MAX_SERIES_BYTES {
+            let duration_s = drive.steps as f64 * dt_s;
+            let max_rate_hz = MAX_SERIES_BYTES as f64 / (8 * n) as f64 / duration_s;
+            return Err(SimError::Inconsistent(format!(
+                "the time series would hold {rows} samples × {n} columns = {bytes} bytes ({:.2} GB), more than the {MAX_SERIES_BYTES} bytes ({} GB) an in-memory series may take: decimate it (record_rate_hz <= {} Hz), shorten the drive, or leave the series out",
+                bytes as f64 * 1e-9,
+                MAX_SERIES_BYTES as f64 * 1e-9,
+                fmt_value((max_rate_hz * 1000.0).floor() / 1000.0),
+            )));
+        }
+        for col in &mut c.data {
+            col.reserve_exact(rows as usize);
+        }
+        Ok(c)
+    }
+
+    /// The rows a drive of `steps` steps after step 0 keeps at `rate_hz` (as [`Decimator`]
+    /// keeps them: one per tick of the rate, at most one per step).
+    fn rows_of(steps: u64, dt_s: f64, rate_hz: f64) -> u64 {
+        let last_tick = (steps as f64 * (dt_s * rate_hz) + 1e-9).floor();
+        (last_tick as u64).min(steps) + 1
     }
 
     /// Rows collected so far.
@@ -190,6 +241,14 @@ impl SeriesCollector {
 impl Observer for SeriesCollector {
     fn observe(&mut self, s: &StepSample) -> Result<Flow, ObserverError> {
         if let Some(row) = self.rows.build(s)? {
+            if self.data[0].len() >= self.max_rows {
+                return Err(format!(
+                    "time series: more than {} samples ({} bytes, the limit of an in-memory series)",
+                    self.max_rows,
+                    fmt_value(MAX_SERIES_BYTES as f64)
+                )
+                .into());
+            }
             for (col, v) in self.data.iter_mut().zip(row) {
                 col.push(*v);
             }
@@ -312,5 +371,55 @@ impl Observer for TimeseriesWriter {
         }
         self.written += 1;
         Ok(Flow::Continue)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{Case, Drive, DriveLength, DriveSettings, RoadSource};
+    use ridesim_road::Iso8608Class;
+
+    fn drive(length: DriveLength) -> Drive {
+        Drive::new(
+            Case::paper_scenario(1).unwrap(),
+            RoadSource::class(Iso8608Class::C),
+            72.0,
+            length,
+            &DriveSettings::default(),
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn a_series_is_allocated_once_at_its_final_length() {
+        let d = drive(DriveLength::Meters(100.0));
+        let profile = d.profile().unwrap();
+        for rate in [None, Some(100.0), Some(333.0)] {
+            let mut c = SeriesCollector::for_drive(&d, rate).unwrap();
+            let reserved = c.data[0].capacity();
+            d.run(&profile, &mut c, None).unwrap();
+            assert_eq!(c.rows(), reserved, "{rate:?}");
+            assert_eq!(c.data[0].capacity(), reserved, "never grown ({rate:?})");
+        }
+    }
+
+    #[test]
+    fn a_series_beyond_the_bound_is_refused_up_front() {
+        // 200 km at 72 km/h, every step: 10^7 samples × 44 columns = 3.5 GB.
+        let d = drive(DriveLength::Meters(200_000.0));
+        let e = SeriesCollector::for_drive(&d, None)
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(
+            e.contains("10000001 samples × 44 columns = 3520000352 bytes")
+                && e.contains("2000000000 bytes")
+                && e.contains("record_rate_hz <= 568.1"),
+            "{e}"
+        );
+        assert!(!e.contains('\n'));
+        // Decimated to the suggested rate it fits.
+        assert!(SeriesCollector::for_drive(&d, Some(568.0)).is_ok());
     }
 }
