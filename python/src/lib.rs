@@ -8,9 +8,9 @@
 //! the command line shows it ([`ridesim_sim::output::one_line`]: numbers readable, one line).
 //!
 //! Long calls (a drive, a road, a sweep) run on a worker thread with the GIL released while the
-//! calling thread looks for signals every [`SIGNAL_POLL`]: Ctrl-C cancels the work through the
-//! library's [`CancelToken`] (the one the command line's signal handler uses) and the call
-//! raises `KeyboardInterrupt` within milliseconds, leaving no file behind ([`interruptible`]).
+//! calling thread looks for signals every 20 ms: Ctrl-C cancels the work through the library's
+//! `CancelToken` (the one the command line's signal handler uses) and the call raises
+//! `KeyboardInterrupt` within milliseconds, leaving no file behind (`interruptible`).
 
 use pyo3::create_exception;
 use pyo3::exceptions::PyValueError;

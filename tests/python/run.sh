@@ -2,7 +2,9 @@
 # The Python package (issue 14), called by .ci/run after the cargo tests: builds and installs
 # it from the clone exactly as the README says (`pip install ./python`, maturin from PyPI, an
 # abi3 wheel) into a temporary virtual environment, runs the README's one-liner and the pytest
-# suite in python/tests against the release binary, and runs the example script.
+# suites in python/tests against the release binary (test_ridesim.py: independent answers;
+# test_hostile.py: hostile input, threads, Ctrl-C via SIGINT to a subprocess), and runs the
+# example script.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 work="$(mktemp -d)"

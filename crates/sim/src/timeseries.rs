@@ -153,8 +153,8 @@ impl RowBuilder {
     }
 }
 
-/// Largest in-memory time series ([`SeriesCollector`]), bytes: 2 GB of `f64` samples (all
-/// columns together; at every step of 1 ms, 44 columns, about 5.7 simulated hours: 410 km at
+/// Largest in-memory time series ([`SeriesCollector`]), bytes: 2 GB of `f64` samples (all 44
+/// columns together: 5.68 M samples; at every step of 1 ms, 95 simulated minutes, 114 km at
 /// 72 km/h). A longer history is refused before the drive starts; decimate it
 /// (`record_rate_hz`) or stream it to a file (`ridesim drive --timeseries`), which has no
 /// such bound.
