@@ -140,7 +140,7 @@ FRF = textwrap.dedent("""
 def test_a_huge_frequency_grid_is_refused():
     run = subprocess.run([sys.executable, "-c", FRF], capture_output=True, text=True,
                          timeout=60)
-    assert run.returncode == 0, run.stderr[-500:]
+    assert run.returncode == 0, run.stderr[:300]  # e.g. "memory allocation of ... failed"
     lines = run.stdout.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("ValueError: "), run.stdout
     assert "points" in lines[0], lines[0]
