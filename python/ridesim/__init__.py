@@ -63,13 +63,19 @@ def _array(b: bytearray) -> np.ndarray:
     return a if sys.byteorder == "little" else a.astype(np.float64)
 
 
-def _path(p: Optional[PathLike]) -> Optional[str]:
+def _path(p: Optional[PathLike], name: str = "path") -> Optional[str]:
     if p is None:
         return None
     try:
         return os.fspath(p)
     except TypeError:
-        raise TypeError(f"path must be a str or os.PathLike, got {p!r} ({type(p).__name__})") from None
+        raise TypeError(f"{name} must be a str or os.PathLike, got {_describe(p)}") from None
+
+
+def _readable(v: int) -> str:
+    """An integer for a message: in exponent form beyond 24 digits (as the library does)."""
+    text = str(v)
+    return text if len(text) <= 24 else f"{v:.6e}"
 
 
 def _describe(value: Any) -> str:
@@ -107,7 +113,7 @@ def _seed(name: str, value: Any) -> int:
     what = f"an integer 0..={_U64_MAX}"
     v = _integer(name, value, what)
     if not 0 <= v <= _U64_MAX:
-        raise RidesimError(f"{name} must be {what}, got {v}")
+        raise RidesimError(f"{name} must be {what}, got {_readable(v)}")
     return v
 
 
@@ -145,10 +151,12 @@ def _scenarios(values: Any) -> Optional[List[int]]:
 
 def _points(value: Any) -> int:
     v = _integer("points", value)
-    if v < 0:
-        raise RidesimError(f"points must be >= 2, got {v}")
-    # Beyond u64 the extension could not take it; the library bounds the grid itself.
-    return min(v, _U64_MAX)
+    # The library bounds the grid; what does not even fit its integer type is refused here.
+    if not 0 <= v <= _U64_MAX:
+        raise RidesimError(
+            f"points must be >= 2 (and within the library's bound on the grid), got {_readable(v)}"
+        )
+    return v
 
 
 def modes(
@@ -167,7 +175,7 @@ def modes(
     """
     return _native.modes(
         scenarios=_scenarios(scenarios),
-        vehicle=_path(vehicle),
+        vehicle=_path(vehicle, "vehicle"),
         tires=_opt_text("tires", tires),
         model=_text("model", model),
     )
@@ -194,7 +202,7 @@ def road(
     """
     out = _native.road(
         road_class=_opt_text("road_class", road_class),
-        road=_path(road),
+        road=_path(road, "road"),
         length_m=_opt_number("length_m", length_m, "m"),
         seed=_opt_seed("seed", seed),
         dx_m=_opt_number("dx_m", dx_m, "m"),
@@ -252,9 +260,9 @@ def drive(
         road_class=_opt_text("road_class", road_class),
         speed_kmh=_number("speed_kmh", speed_kmh, "km/h"),
         scenario=None if scenario is None else _integer("scenario", scenario),
-        vehicle=_path(vehicle),
+        vehicle=_path(vehicle, "vehicle"),
         tires=_opt_text("tires", tires),
-        road=_path(road),
+        road=_path(road, "road"),
         length_m=_opt_number("length_m", length_m, "m"),
         duration_s=_opt_number("duration_s", duration_s, "s"),
         seed=_opt_seed("seed", seed),
@@ -266,7 +274,7 @@ def drive(
         spectral=_flag("spectral", spectral),
         series=_flag("series", series),
         record_rate_hz=_opt_number("record_rate_hz", record_rate_hz, "Hz"),
-        mcap=_path(mcap),
+        mcap=_path(mcap, "mcap"),
         overwrite=_flag("overwrite", overwrite),
         psd=_flag("psd", psd),
         psd_segment_s=_number("psd_segment_s", psd_segment_s, "s"),
@@ -301,7 +309,9 @@ def compare(
     return _native.compare(
         models=None if models is None else [_text("models", m) for m in _list("models", models)],
         scenarios=_scenarios(scenarios),
-        classes=None if classes is None else [_text("classes", c) for c in _list("classes", classes)],
+        classes=None
+        if classes is None
+        else [_text("classes", c) for c in _list("classes", classes)],
         speeds_kmh=None
         if speeds_kmh is None
         else [_number("speeds_kmh", v, "km/h") for v in _list("speeds_kmh", speeds_kmh)],
@@ -322,7 +332,7 @@ def read_mcap(
     ``transforms.0.translation.z``); a field missing from a message is NaN.
     """
     out = _native.read_mcap(
-        _path(path),
+        _path(path, "path"),
         topics=None if topics is None else [_text("topics", t) for t in _list("topics", topics)],
     )
     return {t: {k: _array(v) for k, v in cols.items()} for t, cols in out.items()}
@@ -347,7 +357,7 @@ def frf(
     """
     out = _native.frf(
         scenarios=_scenarios(scenarios),
-        vehicle=_path(vehicle),
+        vehicle=_path(vehicle, "vehicle"),
         tires=_opt_text("tires", tires),
         model=_text("model", model),
         f_min_hz=_number("f_min_hz", f_min_hz, "Hz"),

@@ -45,7 +45,8 @@ def one_line(e):
     (ridesim.drive, dict(scenario="1"), ["scenario", "'1'"]),
     (ridesim.drive, dict(road_class=3), ["road_class", "3"]),
     (ridesim.drive, dict(series="yes"), ["series", "'yes'"]),
-    (ridesim.drive, dict(mcap=42), ["path", "42"]),
+    (ridesim.drive, dict(mcap=42), ["mcap", "42", "PathLike"]),
+    (ridesim.drive, dict(vehicle=3.5), ["vehicle", "3.5"]),
     (ridesim.compare, dict(seeds="12"), ["seeds", "'12'"]),
     (ridesim.compare, dict(speeds_kmh=[50, "80"]), ["speeds_kmh", "'80'", "km/h"]),
     (ridesim.compare, dict(classes="C"), ["classes", "'C'"]),
@@ -91,7 +92,9 @@ NAN, INF = float("nan"), float("inf")
     (dict(record_rate_hz=1e308), "1e308 Hz"),
     (dict(psd=True, psd_segment_s=NAN), "psd_segment_s must be > 0 s, got NaN s"),
     (dict(seed=-1), "seed must be an integer 0..=18446744073709551615, got -1"),
-    (dict(seed=2**64), "seed must be an integer 0..=18446744073709551615, got 18446744073709551616"),
+    (dict(seed=2**64),
+     "seed must be an integer 0..=18446744073709551615, got 18446744073709551616"),
+    (dict(seed=10**30), "got 1.000000e+30"),
     (dict(scenario=-1), "-1"),
 ])
 def test_bad_numbers_raise_one_line_errors(kwargs, needle):
