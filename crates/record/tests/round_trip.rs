@@ -366,7 +366,13 @@ fn file_recorder_is_atomic() {
         .err()
         .unwrap();
     assert!(matches!(err, RecordError::Exists { .. }), "{err}");
-    assert!(err.to_string().contains("--force"));
+    // Front-end neutral: the front end says how to allow it (`--force`, `overwrite=True`).
+    let text = err.to_string();
+    assert!(
+        text.contains("already exists") && text.contains(&path.display().to_string()),
+        "{text}"
+    );
+    assert!(!text.contains("--force"), "{text}");
 
     // Full disk mid-run: error, no file at a new target, no temp file left.
     let full = dir.join("full.mcap");
