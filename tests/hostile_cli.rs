@@ -688,3 +688,212 @@ fn a_file_size_limit_is_a_one_line_failure_that_leaves_nothing() {
         assert!(names(&dir).is_empty(), "{flag}: {:?}", names(&dir));
     }
 }
+
+/// The `sedan-nonlinear` vehicle JSON with `edit` applied.
+fn sedan_with(edit: impl FnOnce(&mut serde_json::Value)) -> String {
+    let path =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("crates/model/presets/sedan-nonlinear.json");
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    edit(&mut v);
+    v.to_string()
+}
+
+/// Issue 27 items 1 and 2: curves that made the integrators run away, and a curve too long to
+/// search, are refused before anything runs, in one line naming the field, the value, the unit
+/// and the bound; exit 2, no output file.
+#[test]
+fn runaway_and_oversized_curves_are_refused_in_one_line() {
+    let dir = setup("curves");
+    let steep = serde_json::json!({"clearance_m": 0.0, "curve": [[0, 0], [1e-9, 1e8]]});
+    let write = |name: &str, json: String| std::fs::write(dir.join(name), json).unwrap();
+    // The issue's stop curve (1e17 N/m) as the rebound stop, with the preset's clearance and
+    // with none, and as a bump stop (the 5.6e42 N sibling).
+    for (name, field, clearance) in [
+        ("rebound.json", "front_rebound_stop", None),
+        ("rebound0.json", "front_rebound_stop", Some(0.0)),
+        ("bump0.json", "front_bump_stop", Some(0.0)),
+        ("rear_bump.json", "rear_bump_stop", None),
+    ] {
+        write(
+            name,
+            sedan_with(|v| {
+                let mut s = steep.clone();
+                s["clearance_m"] = v[field]["clearance_m"].clone();
+                if let Some(c) = clearance {
+                    s["clearance_m"] = c.into();
+                }
+                v[field] = s;
+            }),
+        );
+    }
+    // A damper curve as steep (1e17 N·s/m about zero), and the issue's 100 001-point one.
+    write(
+        "damper.json",
+        sedan_with(|v| {
+            v["rear_damper_curve"] = serde_json::json!([[-1e-9, -1e8], [0, 0], [1, 500]]);
+        }),
+    );
+    let n = 100_001;
+    write(
+        "long.json",
+        sedan_with(|v| {
+            let points: Vec<[f64; 2]> = (0..n)
+                .map(|i| {
+                    let x = (i as f64 - 50_000.0) / 50_000.0;
+                    [x, 1000.0 * x]
+                })
+                .collect();
+            v["front_damper_curve"] = serde_json::json!(points);
+        }),
+    );
+    let cases: [(&str, &[&str]); 6] = [
+        (
+            "rebound.json",
+            &[
+                "front_rebound_stop.curve[0]..[1] slope",
+                "<= 1e8 N/m",
+                "got 1e17 N/m",
+            ],
+        ),
+        (
+            "rebound0.json",
+            &["front_rebound_stop.curve[0]..[1] slope", "got 1e17 N/m"],
+        ),
+        (
+            "bump0.json",
+            &["front_bump_stop.curve[0]..[1] slope", "got 1e17 N/m"],
+        ),
+        (
+            "rear_bump.json",
+            &["rear_bump_stop.curve[0]..[1] slope", "got 1e17 N/m"],
+        ),
+        (
+            "damper.json",
+            &[
+                "rear_damper_curve[0]..[1] slope",
+                "<= 1e6 N·s/m",
+                "got 1e17 N·s/m",
+            ],
+        ),
+        (
+            "long.json",
+            &[
+                "front_damper_curve (number of points)",
+                "at most 1000",
+                "got 100001 points",
+            ],
+        ),
+    ];
+    for (file, needles) in cases {
+        let vehicle = format!("{{d}}/{file}");
+        let started = Instant::now();
+        refused(
+            &dir,
+            2,
+            &[
+                "drive",
+                "--vehicle",
+                &vehicle,
+                "--road",
+                Path::new(env!("CARGO_MANIFEST_DIR"))
+                    .join("roads/pothole.json")
+                    .to_str()
+                    .unwrap(),
+                "--speed-kmh",
+                "50",
+                "--summary-json",
+                "{d}/s.json",
+                "--timeseries",
+                "{d}/t.csv",
+                "--mcap",
+                "{d}/m.mcap",
+            ],
+            needles,
+        );
+        // Refused while reading, not after a drive of minutes (the long curve's drive ran past
+        // 120 s before).
+        assert!(started.elapsed() < Duration::from_secs(20), "{file}");
+        // RK4 and study commands read the vehicle the same way.
+        refused(
+            &dir,
+            2,
+            &[
+                "drive",
+                "--vehicle",
+                &vehicle,
+                "--integrator",
+                "rk4",
+                "--length-m",
+                "100",
+            ],
+            needles,
+        );
+    }
+}
+
+/// Issue 27 item 1 at run time: a drive that passes validation but whose state runs away
+/// (here a road profile with a 50 m cliff, which throws the car beyond any vehicle's travel;
+/// a too-stiff element diverges the same way, `crates/solver/tests/suspension.rs`) stops with
+/// one line naming the time, the step, the corner, the value and the bound, exit 2, and leaves
+/// no summary, timeseries or MCAP file behind; a compare study over it the same, and no report.
+#[test]
+fn a_runaway_drive_exits_2_and_leaves_no_file() {
+    let dir = setup("runaway");
+    let mut csv = String::from("s_m,left_m,right_m\n");
+    for i in 0..=6000 {
+        let s = i as f64 * 0.05;
+        let h = if s >= 150.0 { 50.0 } else { 0.0 };
+        csv.push_str(&format!("{s:.2},{h},{h}\n"));
+    }
+    std::fs::write(dir.join("cliff.csv"), csv).unwrap();
+    let needles = [
+        "integration diverged at t = ",
+        "(step ",
+        "at wheel fl is ",
+        "beyond the runaway bound of ±10 m",
+    ];
+    for integrator in ["newmark", "rk4"] {
+        refused(
+            &dir,
+            2,
+            &[
+                "drive",
+                "--road",
+                "{d}/cliff.csv",
+                "--speed-kmh",
+                "50",
+                "--integrator",
+                integrator,
+                "--summary-json",
+                "{d}/s.json",
+                "--timeseries",
+                "{d}/t.csv",
+                "--mcap",
+                "{d}/m.mcap",
+            ],
+            &needles,
+        );
+    }
+    refused(
+        &dir,
+        2,
+        &[
+            "compare",
+            "--road",
+            "{d}/cliff.csv",
+            "--speeds-kmh",
+            "50",
+            "--scenarios",
+            "1",
+            "--seeds",
+            "1",
+            "--models",
+            "paper",
+            "--out",
+            "{d}/report",
+        ],
+        &needles,
+    );
+    no_temporaries(&dir);
+}

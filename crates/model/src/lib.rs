@@ -59,7 +59,10 @@ pub use presets::{
     SEDAN_NONLINEAR_VEHICLE_JSON, Scenario, builtin_vehicle, find_tire, paper_scenario,
     paper_scenarios, paper_tires, paper_vehicle, scenario_tire_set,
 };
-pub use suspension::{Curve, StopSpec, SuspensionElements};
+pub use suspension::{
+    Curve, MAX_CURVE_POINTS, MAX_DAMPER_CURVE_SLOPE_N_S_PER_M, MAX_STOP_CURVE_SLOPE_N_PER_M,
+    StopSpec, SuspensionElements,
+};
 pub use wheel::{Axle, Corners, Dof, Side, Wheel, WheelInput};
 
 /// The README's example, compiled and run as a doc test so that it stays correct.

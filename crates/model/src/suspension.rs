@@ -20,6 +20,21 @@
 use crate::error::{ModelError, ModelResult};
 use serde::{Deserialize, Serialize};
 
+/// The most points a curve may have. A measured damper curve has tens to a few hundred; the
+/// bound keeps a vehicle file's curves small and every segment search short (O(log n)).
+pub const MAX_CURVE_POINTS: usize = 1000;
+
+/// The steepest segment a damper curve may have, N·s/m: the largest linear damper rate of
+/// [`crate::PHYSICAL_RANGES`] (`damper_n_s_per_m`, 1e6 N·s/m).
+pub const MAX_DAMPER_CURVE_SLOPE_N_S_PER_M: f64 = 1e6;
+
+/// The steepest segment a bump- or rebound-stop curve may have, N/m: the largest spring and tire
+/// stiffness of [`crate::PHYSICAL_RANGES`] (`spring_n_per_m`, `vertical_stiffness_n_per_m`,
+/// 1e8 N/m). A steeper segment is a rigid wall, not a stop: the time step cannot resolve it
+/// (the average-acceleration Newmark scheme gains energy at each engagement of such a segment
+/// and runs away, RK4's stability limit falls below any usable step).
+pub const MAX_STOP_CURVE_SLOPE_N_PER_M: f64 = 1e8;
+
 /// A piecewise-linear curve `[[x, y], ...]`: x strictly increasing, y non-decreasing, all
 /// finite, at least two points; linear extrapolation beyond the end points with the slope of the
 /// first and last segment. The units of x and y depend on where it is used (damper: m/s and N;
@@ -38,17 +53,23 @@ impl Curve {
     }
 
     /// The segment of `x`: `i` such that x lies in [x_i, x_{i+1}) (0 below the first point, the
-    /// last segment above the last point). A valid curve has at least one segment.
+    /// last segment above the last point, 0 for a NaN). A valid curve has at least one segment.
+    /// O(log n): [`Curve::segment_of`].
     #[inline]
     pub fn segment(&self, x: f64) -> usize {
-        let p = &self.points;
-        let last = p.len() - 2;
-        // Curves are short (a handful of points): a linear scan beats a binary search.
-        let mut i = 0;
-        while i < last && x >= p[i + 1][0] {
-            i += 1;
-        }
-        i
+        Self::segment_of(&self.points, x, |p| p[0])
+    }
+
+    /// The segment search shared by every evaluation of a curve (this crate's [`Curve::segment`]
+    /// and the solver's prepared curves): among `points` (at least two) whose x, read by
+    /// `x_of`, is strictly increasing, the `i` such that x lies in [x_i, x_{i+1}), 0 below the
+    /// second point (and for a NaN `x`), the last segment (n − 2) from the last-but-one point
+    /// on. A binary search over the interior breakpoints (O(log n), ≤ 10 comparisons at
+    /// [`MAX_CURVE_POINTS`]), giving what a linear scan from the first segment gave.
+    #[inline]
+    pub fn segment_of<T>(points: &[T], x: f64, x_of: impl Fn(&T) -> f64) -> usize {
+        // The number of interior breakpoints x_1 … x_{n−2} at or below x (none for NaN).
+        points[1..points.len() - 1].partition_point(|p| x_of(p) <= x)
     }
 
     /// The value and slope dy/dx at `x` on segment `i` (extended linearly beyond its ends).
@@ -74,12 +95,14 @@ impl Curve {
             .fold(0.0, f64::max)
     }
 
-    /// Checks the curve: at least two points, every coordinate finite, x strictly increasing and
-    /// y non-decreasing (a passive element). `x_unit` and `y_unit` name the units in errors.
+    /// Checks the curve: two to [`MAX_CURVE_POINTS`] points, every coordinate finite, x strictly
+    /// increasing and y non-decreasing (a passive element). `x_unit` and `y_unit` name the units
+    /// in errors.
     ///
     /// # Errors
     /// [`ModelError::InvalidParameter`] naming `field[i][0]` (an x) or `field[i][1]` (a y), the
-    /// value and the unit, or `field` (with the number of points) for fewer than two.
+    /// value and the unit, or `field` (with the number of points) for fewer than two or more
+    /// than [`MAX_CURVE_POINTS`].
     pub fn validate(
         &self,
         field: &str,
@@ -92,6 +115,14 @@ impl Curve {
                 value: self.points.len() as f64,
                 unit: "points",
                 requirement: "at least 2 points [x, y]",
+            });
+        }
+        if self.points.len() > MAX_CURVE_POINTS {
+            return Err(ModelError::InvalidParameter {
+                field: format!("{field} (number of points)"),
+                value: self.points.len() as f64,
+                unit: "points",
+                requirement: "at most 1000 points [x, y] (MAX_CURVE_POINTS)",
             });
         }
         for (i, [x, y]) in self.points.iter().enumerate() {
@@ -161,12 +192,44 @@ impl Curve {
         }
     }
 
-    /// Checks a damper curve (force N vs compression velocity m/s): a valid curve through (0, 0).
+    /// Checks that no segment is steeper than `max` (`unit`), naming the first that is as
+    /// `field[i-1]..[i] slope`.
+    fn validate_slopes(
+        &self,
+        field: &str,
+        max: f64,
+        unit: &'static str,
+        requirement: &'static str,
+    ) -> ModelResult<()> {
+        for (i, w) in self.points.windows(2).enumerate() {
+            let slope = (w[1][1] - w[0][1]) / (w[1][0] - w[0][0]);
+            // Not `slope > max`: a slope that overflowed to infinity (or a NaN) is refused too.
+            if !(slope <= max) {
+                return Err(ModelError::InvalidParameter {
+                    field: format!("{field}[{i}]..[{}] slope", i + 1),
+                    value: slope,
+                    unit,
+                    requirement,
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Checks a damper curve (force N vs compression velocity m/s): a valid curve through (0, 0)
+    /// with no segment steeper than [`MAX_DAMPER_CURVE_SLOPE_N_S_PER_M`].
     ///
     /// # Errors
-    /// [`ModelError::InvalidParameter`] naming the point, the value and the unit.
+    /// [`ModelError::InvalidParameter`] naming the point (or the segment), the value and the
+    /// unit.
     pub fn validate_damper(&self, field: &str) -> ModelResult<()> {
-        self.validate_through_origin(field, "m/s", "N")
+        self.validate_through_origin(field, "m/s", "N")?;
+        self.validate_slopes(
+            field,
+            MAX_DAMPER_CURVE_SLOPE_N_S_PER_M,
+            "N·s/m",
+            "<= 1e6 N·s/m (the stiffest damper of the physical ranges)",
+        )
     }
 }
 
@@ -195,11 +258,12 @@ impl StopSpec {
         }
     }
 
-    /// Checks the clearance (finite, in [0, 1] m) and the curve (valid, starting at (0, 0)).
+    /// Checks the clearance (finite, in [0, 1] m) and the curve (valid, starting at (0, 0), no
+    /// segment steeper than [`MAX_STOP_CURVE_SLOPE_N_PER_M`]).
     ///
     /// # Errors
-    /// [`ModelError::InvalidParameter`] naming `field.clearance_m` or `field.curve[i][j]`, the
-    /// value and the unit.
+    /// [`ModelError::InvalidParameter`] naming `field.clearance_m`, `field.curve[i][j]` or
+    /// `field.curve[i]..[j] slope`, the value and the unit.
     pub fn validate(&self, field: &str) -> ModelResult<()> {
         let c = format!("{field}.clearance_m");
         crate::params::check_finite(&c, self.clearance_m, "m")?;
@@ -223,7 +287,12 @@ impl StopSpec {
                 requirement: "0 (a stop curve starts at [0, 0])",
             });
         }
-        Ok(())
+        self.curve.validate_slopes(
+            &curve,
+            MAX_STOP_CURVE_SLOPE_N_PER_M,
+            "N/m",
+            "<= 1e8 N/m (the stiffest spring or tire of the physical ranges; a steeper stop is a rigid wall the time step cannot resolve)",
+        )
     }
 }
 
@@ -350,5 +419,147 @@ mod tests {
         ] {
             assert_eq!(s.validate("s").unwrap_err().to_string(), want);
         }
+    }
+
+    /// The linear scan the binary search replaced: the reference for
+    /// `segment_search_is_the_linear_scan`.
+    fn linear_segment(points: &[[f64; 2]], x: f64) -> usize {
+        let last = points.len() - 2;
+        let mut i = 0;
+        while i < last && x >= points[i + 1][0] {
+            i += 1;
+        }
+        i
+    }
+
+    /// The binary search gives the linear scan's segment for every x: below, at and between
+    /// the breakpoints, beyond the ends, ±0, ±inf and NaN, for curves of 2 to 1000 points.
+    #[test]
+    fn segment_search_is_the_linear_scan() {
+        for n in [2usize, 3, 4, 5, 6, 17, 64, 999, MAX_CURVE_POINTS] {
+            let points: Vec<[f64; 2]> = (0..n)
+                .map(|i| {
+                    let x = -1.0 + 2.0 * (i as f64 / (n - 1) as f64).powf(1.3);
+                    [x, 10.0 * x]
+                })
+                .collect();
+            let c = Curve::new(points.clone());
+            let mut xs = vec![
+                f64::NEG_INFINITY,
+                -2.0,
+                -0.0,
+                0.0,
+                2.0,
+                f64::INFINITY,
+                f64::NAN,
+            ];
+            for p in &points {
+                xs.extend([p[0], p[0].next_down(), p[0].next_up()]);
+            }
+            for w in points.windows(2) {
+                xs.push(0.5 * (w[0][0] + w[1][0]));
+            }
+            for x in xs {
+                let want = linear_segment(&points, x);
+                assert_eq!(c.segment(x), want, "n = {n}, x = {x}");
+                assert_eq!(Curve::segment_of(&points, x, |p| p[0]), want);
+            }
+        }
+        // Every segment of the largest curve, a thousand times each.
+        let big = Curve::new(
+            (0..MAX_CURVE_POINTS)
+                .map(|i| [i as f64, i as f64])
+                .collect(),
+        );
+        let mut sum = 0usize;
+        for k in 0..1_000_000u64 {
+            sum += big.segment((k % 1000) as f64 + 0.5);
+        }
+        assert_eq!(sum, 1000 * (0..999).sum::<usize>() + 1000 * 998);
+    }
+
+    /// The bounds on the curves: the number of points and the steepest segment, each refused in
+    /// one line naming the field, the value, the unit and the limit; the limits are those of
+    /// the physical ranges.
+    #[test]
+    fn curve_size_and_slope_are_bounded() {
+        let range = |k: &str| {
+            crate::PHYSICAL_RANGES
+                .iter()
+                .find(|(n, _)| *n == k)
+                .unwrap()
+                .1
+                .max
+        };
+        assert_eq!(MAX_DAMPER_CURVE_SLOPE_N_S_PER_M, range("damper_n_s_per_m"));
+        assert_eq!(MAX_STOP_CURVE_SLOPE_N_PER_M, range("spring_n_per_m"));
+        assert_eq!(
+            MAX_STOP_CURVE_SLOPE_N_PER_M,
+            range("vertical_stiffness_n_per_m")
+        );
+        // The damper curve of 100 001 points, and one just past the limit.
+        for n in [100_001usize, MAX_CURVE_POINTS + 1] {
+            let points: Vec<[f64; 2]> = (0..n)
+                .map(|i| {
+                    let v = -1.0 + 2.0 * i as f64 / (n - 1) as f64;
+                    [v, 1000.0 * v]
+                })
+                .collect();
+            let e = Curve::new(points).validate_damper("d").unwrap_err();
+            assert_eq!(
+                e.to_string(),
+                format!(
+                    "d (number of points) must be at most 1000 points [x, y] (MAX_CURVE_POINTS), got {n} points"
+                )
+            );
+        }
+        let at_limit: Vec<[f64; 2]> = (0..MAX_CURVE_POINTS)
+            .map(|i| {
+                let v = (i as f64 - 500.0) / 500.0;
+                [v, 1000.0 * v]
+            })
+            .collect();
+        Curve::new(at_limit).validate_damper("d").unwrap();
+        // The stop curve: 1e17 N/m.
+        let stop = StopSpec {
+            clearance_m: 0.0,
+            curve: Curve::new(vec![[0.0, 0.0], [1e-9, 1e8]]),
+        };
+        assert_eq!(
+            stop.validate("front_rebound_stop").unwrap_err().to_string(),
+            "front_rebound_stop.curve[0]..[1] slope must be <= 1e8 N/m (the stiffest spring or tire of the physical ranges; a steeper stop is a rigid wall the time step cannot resolve), got 1e17 N/m"
+        );
+        // The steepest segment is named, wherever it is; at the limit it is accepted.
+        let stop = |points: Vec<[f64; 2]>| StopSpec {
+            clearance_m: 0.01,
+            curve: Curve::new(points),
+        };
+        stop(vec![[0.0, 0.0], [0.01, 1e6]]).validate("s").unwrap();
+        let e = stop(vec![[0.0, 0.0], [0.01, 100.0], [0.010001, 1e6]])
+            .validate("s")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("s.curve[1]..[2] slope must be <= 1e8 N/m"),
+            "{e}"
+        );
+        // A slope that overflows to infinity is refused as such.
+        let e = stop(vec![[0.0, 0.0], [1e-310, 1e8]])
+            .validate("s")
+            .unwrap_err()
+            .to_string();
+        assert!(e.ends_with("got inf N/m"), "{e}");
+        // Damper curves: 1e6 N·s/m at most.
+        Curve::new(vec![[-0.001, -1000.0], [0.0, 0.0], [0.001, 1000.0]])
+            .validate_damper("d")
+            .unwrap();
+        let e = Curve::new(vec![[-1e-9, -1e8], [0.0, 0.0], [1.0, 100.0]])
+            .validate_damper("d")
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            e,
+            "d[0]..[1] slope must be <= 1e6 N·s/m (the stiffest damper of the physical ranges), got 1e17 N·s/m"
+        );
     }
 }

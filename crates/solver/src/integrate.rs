@@ -228,6 +228,24 @@ pub const NEWTON_TOLERANCE_M: f64 = 1e-12;
 /// last iterate.
 pub const NEWTON_MAX_ITERATIONS: u32 = 50;
 
+/// The runaway bound of every integrator, m: a drive whose suspension travel (body corner −
+/// wheel) or tire deflection (road − wheel) passes ±10 m at any corner stops with
+/// [`SolverError::Diverged`]. No road vehicle's suspension or tire deflects a tenth of that
+/// (the largest stop clearance is 1 m, the largest road event 1 m high or deep), so a stable
+/// integration of a physical drive never reaches it, while a diverging one (an element too
+/// stiff for the step, whose energy grows each cycle) passes it within a few cycles of its
+/// growth, long before its numbers overflow. The two are measured against the road and the
+/// wheel, not from the origin: a road's absolute height (up to ±10 km) moves the whole car
+/// and is no runaway. Together they bound every coordinate of the car relative to the road
+/// (the body corners to ±20 m of the road under them).
+pub const RUNAWAY_LIMIT_M: f64 = 10.0;
+
+/// Steps between two runaway checks ([`RUNAWAY_LIMIT_M`]): the state is checked at steps
+/// 256, 512, …, at the last step of a drive and where an observer stops it, by every
+/// integrator alike (the fast Newmark path's block of inputs, so that its loop carries no
+/// per-step test for it). Non-finite values are caught at every step.
+pub const RUNAWAY_CHECK_STEPS: u64 = 256;
+
 /// Counts of the Newmark iteration on the nonlinear suspension forces over a run.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct IterationStats {
@@ -278,15 +296,11 @@ impl PreparedCurve {
         }
     }
 
-    /// [`ridesim_model::Curve::segment`].
+    /// [`ridesim_model::Curve::segment`]: the same search ([`ridesim_model::Curve::segment_of`],
+    /// O(log n)) on the prepared breakpoints.
     #[inline]
     fn segment(&self, x: f64) -> usize {
-        let last = self.x.len() - 2;
-        let mut i = 0;
-        while i < last && x >= self.x[i + 1] {
-            i += 1;
-        }
-        i
+        ridesim_model::Curve::segment_of(&self.x, x, |&xi| xi)
     }
 
     /// [`ridesim_model::Curve::eval_on`]: the value and slope at `x` on segment `i`.
@@ -876,7 +890,9 @@ impl<'m> Integrator<'m> {
     /// `steps` if an observer asked to stop).
     ///
     /// # Errors
-    /// [`SolverError::InputExhausted`], [`SolverError::Diverged`] or an observer's error.
+    /// [`SolverError::InputExhausted`], [`SolverError::Diverged`] (a non-finite state, at
+    /// its step; a runaway beyond [`RUNAWAY_LIMIT_M`], at the check after it,
+    /// [`RUNAWAY_CHECK_STEPS`]) or an observer's error.
     pub fn run(
         &mut self,
         inputs: &mut dyn Iterator<Item = Corners<WheelInput>>,
@@ -1054,16 +1070,11 @@ impl<'m> Integrator<'m> {
             y = y1;
             yd = yd1;
             if !(q.sum() + v.sum() + a.sum()).is_finite()
-                && let Some(i) =
-                    (0..7).find(|&i| !(q[i].is_finite() && v[i].is_finite() && a[i].is_finite()))
+                && let Some(e) = Self::non_finite(step, dt, &q, &v, &a)
             {
-                return Err(SolverError::Diverged {
-                    step,
-                    t_s: step as f64 * dt,
-                    dof: Dof::ALL[i].key(),
-                });
+                return Err(e);
             }
-            if self.emit(
+            let flow = self.emit(
                 step,
                 speed_m_per_s,
                 (&q, &v, &a),
@@ -1071,12 +1082,78 @@ impl<'m> Integrator<'m> {
                 &loads,
                 node_info.as_ref(),
                 observer,
-            )? == Flow::Stop
+            )?;
+            if (flow == Flow::Stop || Self::runaway_due(step, steps))
+                && let Some(e) = self.runaway(step, &q, &y)
             {
+                return Err(e);
+            }
+            if flow == Flow::Stop {
                 return Ok(step);
             }
         }
         Ok(steps)
+    }
+
+    /// [`SolverError::Diverged`] for the first non-finite coordinate of a state (displacement,
+    /// then velocity, then acceleration, in DOF order), if any: out of line, called only once
+    /// a sum of the state is not finite.
+    #[cold]
+    #[inline(never)]
+    fn non_finite(step: u64, dt: f64, q: &Vec7, v: &Vec7, a: &Vec7) -> Option<SolverError> {
+        const UNITS: [[&str; 3]; 2] = [["m", "m/s", "m/s²"], ["rad", "rad/s", "rad/s²"]];
+        let kinds = [("displacement", q), ("velocity", v), ("acceleration", a)];
+        for (k, (quantity, x)) in kinds.iter().enumerate() {
+            if let Some(i) = (0..7).find(|&i| !x[i].is_finite()) {
+                let dof = Dof::ALL[i];
+                return Some(SolverError::Diverged {
+                    step,
+                    t_s: step as f64 * dt,
+                    dof: dof.key(),
+                    quantity,
+                    value: x[i],
+                    unit: UNITS[usize::from(dof.unit() == "rad")][k],
+                    limit: f64::INFINITY,
+                });
+            }
+        }
+        None
+    }
+
+    /// [`SolverError::Diverged`] if a corner's suspension travel or tire deflection at this
+    /// state (`q`, the road heights `y`) is beyond [`RUNAWAY_LIMIT_M`] (or not finite), the
+    /// first such in wheel order, travel before deflection.
+    fn runaway(&self, step: u64, q: &Vec7, y: &Vec4) -> Option<SolverError> {
+        for w in Wheel::ALL {
+            let (r, c) = (wheel_row(w), &self.model.corners[w]);
+            let travel = q[0] + c.y_m * q[1] - c.x_m * q[2] - q[r];
+            let deflection = y[w.index()] - q[r];
+            for (quantity, value) in [
+                ("suspension travel", travel),
+                ("tire deflection", deflection),
+            ] {
+                // Not `abs > limit`: a NaN is a runaway too.
+                if !(value.abs() <= RUNAWAY_LIMIT_M) {
+                    return Some(SolverError::Diverged {
+                        step,
+                        t_s: step as f64 * self.options.dt_s,
+                        dof: w.key(),
+                        quantity,
+                        value,
+                        unit: "m",
+                        limit: RUNAWAY_LIMIT_M,
+                    });
+                }
+            }
+        }
+        None
+    }
+
+    /// Whether the runaway check ([`Integrator::runaway`]) is due after `step` of `steps`
+    /// (the fast path's block ends; where an observer stops the drive the caller checks too).
+    #[inline]
+    fn runaway_due(step: u64, steps: u64) -> bool {
+        step.is_multiple_of(RUNAWAY_CHECK_STEPS) || step == steps
     }
 
     #[allow(clippy::too_many_arguments)]

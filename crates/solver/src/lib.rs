@@ -45,7 +45,7 @@ pub use error::{SolverError, SolverResult};
 pub use events::{EventBodyMetrics, EventMetrics, EventSummary, EventWheelMetrics, EventWindow};
 pub use integrate::{
     Contact, InitialState, InputStream, Integrator, IterationStats, NEWTON_MAX_ITERATIONS,
-    NEWTON_TOLERANCE_M, Scheme, SolverOptions,
+    NEWTON_TOLERANCE_M, RUNAWAY_CHECK_STEPS, RUNAWAY_LIMIT_M, Scheme, SolverOptions,
 };
 pub use sample::{
     BodyState, Flow, NoSamples, Observer, ObserverError, StepSample, Tee, WheelState, gcd,

@@ -8,6 +8,8 @@
 //! docs/suspension.md come from `RIDESIM_PRINT=1 cargo test -p ridesim-solver --release --test
 //! suspension -- --nocapture`.
 
+mod common;
+
 use ridesim_model::{
     Corners, Curve, Model, ModelOptions, STANDARD_GRAVITY_M_PER_S2, StopSpec, VehicleParams, Wheel,
     WheelInput, paper_vehicle,
@@ -830,4 +832,111 @@ fn rk4_stability_limit_with_the_elements() {
     }
     assert!(h_nl < h_linear, "{h_nl} {h_linear}");
     assert!(h_nl > 2e-3, "{h_nl}");
+}
+
+/// Issue 27 item 1 at the library level: the stop curve [[0, 0], [1e-9, 1e8]] (1e17 N/m, which
+/// the vehicle validation now refuses; put into the model's elements here, as a library user
+/// building a `Model` by hand could) as the front-left rebound stop with no clearance ran the
+/// average-acceleration Newmark scheme away (each engagement gains energy) to a load RMS of
+/// 3.9e99 N with success. Both Newmark paths now stop with `Diverged`, naming the step, the
+/// corner and a value beyond the runaway bound, at the same step; RK4 refuses the model up
+/// front (its stability limit). The same stop of 1e6 N/m drives through.
+#[test]
+fn a_stop_too_stiff_for_the_step_is_a_divergence_not_a_result() {
+    use ridesim_solver::{DriveStatistics, RUNAWAY_CHECK_STEPS, RUNAWAY_LIMIT_M};
+    struct NoObserver;
+    impl Observer for NoObserver {
+        fn observe(&mut self, _: &StepSample) -> Result<Flow, ObserverError> {
+            Ok(Flow::Continue)
+        }
+    }
+    let p = ridesim_model::builtin_vehicle("sedan-nonlinear").unwrap();
+    let base = Model::new(&p, ModelOptions::default()).unwrap();
+    let dt = 1e-3;
+    // Twenty seconds on a class C road at 50 km/h.
+    let (speed, steps) = (50.0 / 3.6, 20_000u64);
+    let profile = common::class_c(&base, speed * dt * steps as f64, 27);
+    let inputs = || {
+        ridesim_road::WheelInputs::new(&profile, base.wheelbase_m(), speed, dt, steps, 0.0).unwrap()
+    };
+    let opts = SolverOptions {
+        scheme: Scheme::newmark_average_acceleration(),
+        dt_s: dt,
+        contact: Contact::Unilateral,
+    };
+    let run = |model: &Model, fast: bool| {
+        let mut stats =
+            DriveStatistics::new(dt, 0.0, model.static_tire_load_n).with_suspension_elements(true);
+        let mut integ = Integrator::new(model, opts).unwrap().with_fast_path(fast);
+        let r = integ.run_with_statistics(
+            &mut inputs(),
+            steps,
+            InitialState::StaticOnRoad,
+            speed,
+            &mut stats,
+            &mut NoObserver,
+        );
+        (r, stats.summary())
+    };
+    for (slope, diverges) in [(1e17, true), (1e6, false)] {
+        let mut model = base.clone();
+        model.elements[Wheel::FL].rebound_stop =
+            Some(stop(0.0, &[[0.0, 0.0], [1e-9, slope * 1e-9]]));
+        let mut at = Vec::new();
+        for fast in [true, false] {
+            let (r, summary) = run(&model, fast);
+            if !diverges {
+                assert_eq!(r.unwrap(), steps);
+                let fl = &summary.wheels["fl"];
+                assert!(fl.dynamic_load_rms_n < 5e3, "{fl:?}");
+                continue;
+            }
+            let e = r.unwrap_err();
+            let text = e.to_string();
+            let ridesim_solver::SolverError::Diverged {
+                step,
+                t_s,
+                value,
+                limit,
+                ..
+            } = e
+            else {
+                panic!("{text}")
+            };
+            assert!(
+                step.is_multiple_of(RUNAWAY_CHECK_STEPS) && step < steps,
+                "{text}"
+            );
+            assert!((t_s - step as f64 * dt).abs() < 1e-12, "{text}");
+            assert!(
+                value.abs() > RUNAWAY_LIMIT_M && limit == RUNAWAY_LIMIT_M,
+                "{text}"
+            );
+            assert!(
+                text.contains("beyond the runaway bound of ±10 m") && !text.contains('\n'),
+                "{text}"
+            );
+            if print() {
+                println!("fast {fast}: {text}");
+            }
+            at.push(step);
+        }
+        if diverges {
+            assert_eq!(
+                at[0], at[1],
+                "fast and general paths stop at the same check"
+            );
+        }
+        let rk4 = Integrator::new(
+            &model,
+            SolverOptions {
+                scheme: Scheme::Rk4,
+                ..opts
+            },
+        );
+        assert_eq!(
+            matches!(rk4, Err(ridesim_solver::SolverError::StepTooLarge { .. })),
+            diverges
+        );
+    }
 }

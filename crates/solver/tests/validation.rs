@@ -517,3 +517,124 @@ fn unilateral_wheel_leaves_the_ground_over_a_drop() {
         "airborne time {results:?}"
     );
 }
+
+/// The runaway guard (`RUNAWAY_LIMIT_M`) of every integrator alike: a road that jumps by 50 m
+/// (a linear drive, not unstable, but one that throws the car beyond any vehicle's travel)
+/// stops Newmark's general and fast paths and RK4 at the first check after the jump, a
+/// multiple of `RUNAWAY_CHECK_STEPS`, or at the drive's last step if that comes first, with
+/// one line naming the time, the step, the corner, the quantity, the value and the bound; a
+/// drive that ends before the jump is not refused. Non-finite states are caught at their step
+/// (`divergence_and_bad_input_are_errors_naming_step_and_time`).
+#[test]
+fn runaway_is_checked_every_block_and_at_the_end_by_every_integrator() {
+    use ridesim_solver::{DriveStatistics, RUNAWAY_CHECK_STEPS, RUNAWAY_LIMIT_M};
+    let model = paper_model();
+    let jump_step = 1000u64;
+    let road = move |k: u64| {
+        Corners(
+            [WheelInput {
+                z_m: if k >= jump_step { 50.0 } else { 0.0 },
+                zdot_m_per_s: 0.0,
+            }; 4],
+        )
+    };
+    let schemes = [
+        ("newmark fast", Scheme::newmark_average_acceleration(), true),
+        (
+            "newmark general",
+            Scheme::newmark_average_acceleration(),
+            false,
+        ),
+        ("rk4", Scheme::Rk4, false),
+    ];
+    let first_check = jump_step.div_ceil(RUNAWAY_CHECK_STEPS) * RUNAWAY_CHECK_STEPS;
+    assert_eq!(first_check, 1024);
+    for contact in [Contact::Linear, Contact::Unilateral] {
+        for (name, scheme, fast) in schemes {
+            for (steps, want) in [
+                (5000u64, Some(first_check)),
+                (1010, Some(1010)),
+                (jump_step - 1, None),
+            ] {
+                let opts = SolverOptions {
+                    scheme,
+                    dt_s: 1e-3,
+                    contact,
+                };
+                let mut integ = Integrator::new(&model, opts).unwrap().with_fast_path(fast);
+                let mut stats = DriveStatistics::new(1e-3, 0.0, model.static_tire_load_n);
+                let r = integ.run_with_statistics(
+                    &mut (0..).map(road),
+                    steps,
+                    InitialState::StaticOnRoad,
+                    20.0,
+                    &mut stats,
+                    &mut Keep::default(),
+                );
+                let case = format!("{name}, {contact:?}, {steps} steps");
+                match (r, want) {
+                    (Ok(done), None) => assert_eq!(done, steps, "{case}"),
+                    (Err(e), Some(at)) => {
+                        let text = e.to_string();
+                        let SolverError::Diverged {
+                            step,
+                            dof,
+                            quantity,
+                            value,
+                            limit,
+                            unit,
+                            ..
+                        } = e
+                        else {
+                            panic!("{case}: {text}")
+                        };
+                        assert_eq!(step, at, "{case}: {text}");
+                        assert_eq!((dof, unit, limit), ("fl", "m", RUNAWAY_LIMIT_M), "{case}");
+                        assert!(value.abs() > RUNAWAY_LIMIT_M, "{case}: {text}");
+                        let t = format!("{}", at as f64 * 1e-3);
+                        assert!(
+                            text.starts_with(&format!(
+                                "integration diverged at t = {t} s (step {at}): the {quantity} at wheel fl is "
+                            )) && text.contains("m, beyond the runaway bound of ±10 m")
+                                && !text.contains('\n'),
+                            "{case}: {text}"
+                        );
+                    }
+                    (r, want) => panic!("{case}: {r:?}, want {want:?}"),
+                }
+            }
+        }
+    }
+}
+
+/// A non-finite state names the coordinate, its kind and its value.
+#[test]
+fn a_non_finite_state_names_the_coordinate_and_its_value() {
+    let model = paper_model();
+    let mut integ = Integrator::new(&model, SolverOptions::default()).unwrap();
+    let mut q = Vec7::zeros();
+    q[4] = f64::INFINITY;
+    let err = integ
+        .run(
+            &mut flat(),
+            10,
+            InitialState::Given {
+                q,
+                v: Vec7::zeros(),
+            },
+            10.0,
+            &mut Keep::default(),
+        )
+        .unwrap_err();
+    let text = err.to_string();
+    let SolverError::Diverged { step, dof, .. } = err else {
+        panic!("{text}")
+    };
+    assert_eq!((step, dof), (1, "heave"), "{text}");
+    assert!(
+        text.starts_with("integration diverged at t = 0.001 s (step 1): the ")
+            && text.contains(" is not finite (")
+            && !text.contains('\n'),
+        "{text}"
+    );
+}

@@ -31,10 +31,11 @@ use crate::error::{SolverError, SolverResult};
 use crate::sample::{Flow, Observer};
 use crate::stats::DriveStatistics;
 use crate::{Contact, InitialState};
-use ridesim_model::{Corners, Dof, Vec7, Wheel, WheelInput};
+use ridesim_model::{Corners, Vec7, Wheel, WheelInput};
 
-/// Steps whose inputs are pulled from the stream at a time.
-const BLOCK: usize = 256;
+/// Steps whose inputs are pulled from the stream at a time: the runaway check's period
+/// ([`super::RUNAWAY_CHECK_STEPS`]), checked at the end of each block.
+const BLOCK: usize = super::RUNAWAY_CHECK_STEPS as usize;
 
 /// Whether the CPU has what the fast path's AVX-512 build needs (AVX2, FMA, AVX-512F, VL).
 pub(super) fn has_avx512() -> bool {
@@ -906,18 +907,11 @@ mod avx2 {
                         yd = yd1;
                         let fin =
                             _mm256_add_pd(finite_sum([q.b, v.b, a.b]), finite_sum([q.w, v.w, a.w]));
-                        if !all_finite(fin) {
-                            let (q7, v7, a7) = (q.to7(), v.to7(), a.to7());
-                            let r = (0..7)
-                                .find(|&r| {
-                                    !(q7[r].is_finite() && v7[r].is_finite() && a7[r].is_finite())
-                                })
-                                .unwrap_or(0);
-                            outcome = Some(Err(SolverError::Diverged {
-                                step,
-                                t_s: step as f64 * dt,
-                                dof: Dof::ALL[r].key(),
-                            }));
+                        if !all_finite(fin)
+                            && let Some(e) =
+                                Integrator::non_finite(step, dt, &q.to7(), &v.to7(), &a.to7())
+                        {
+                            outcome = Some(Err(e));
                             break;
                         }
                         let (jump, jump_at) = match &node_info {
@@ -968,6 +962,15 @@ mod avx2 {
                             }
                         }
                     }
+                    // The runaway check, once a block (`RUNAWAY_CHECK_STEPS`): at its end, at
+                    // the drive's end or where an observer stopped it, as the general path.
+                    let outcome = match outcome {
+                        Some(Err(e)) => Some(Err(e)),
+                        o if o.is_some() || have == n => {
+                            me.runaway(step, &q.to7(), &y.into()).map(Err).or(o)
+                        }
+                        _ => None,
+                    };
                     // The sums stay in registers to the end of the drive (where `store`
                     // completes the Wk samples in flight and writes them back).
                     if let Some(o) = outcome {
