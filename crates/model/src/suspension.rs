@@ -203,8 +203,8 @@ impl Curve {
     ) -> ModelResult<()> {
         for (i, w) in self.points.windows(2).enumerate() {
             let slope = (w[1][1] - w[0][1]) / (w[1][0] - w[0][0]);
-            // Not `slope > max`: a slope that overflowed to infinity (or a NaN) is refused too.
-            if !(slope <= max) {
+            // A slope that overflowed to infinity is refused by the comparison, a NaN by its test.
+            if slope.is_nan() || slope > max {
                 return Err(ModelError::InvalidParameter {
                     field: format!("{field}[{i}]..[{}] slope", i + 1),
                     value: slope,

@@ -1132,8 +1132,8 @@ impl<'m> Integrator<'m> {
                 ("suspension travel", travel),
                 ("tire deflection", deflection),
             ] {
-                // Not `abs > limit`: a NaN is a runaway too.
-                if !(value.abs() <= RUNAWAY_LIMIT_M) {
+                // A NaN is a runaway too.
+                if value.is_nan() || value.abs() > RUNAWAY_LIMIT_M {
                     return Some(SolverError::Diverged {
                         step,
                         t_s: step as f64 * self.options.dt_s,
