@@ -16,6 +16,9 @@
 //!   lanes (section L on the sample of L steps before: one section deep per step); no
 //!   [`crate::StepSample`] is built, and other observers get samples only at the steps their
 //!   [`crate::Observer::sample_every`] asks for;
+//! - the checks are the general path's: a non-finite state at every step (one compare and
+//!   move-mask on a sum of the lanes), the runaway bound ([`super::RUNAWAY_LIMIT_M`]) once a
+//!   block, at its end (the same steps as the general path's, [`super::RUNAWAY_CHECK_STEPS`]);
 //! - with nonlinear suspension elements, each contact-pattern pass's linear solve is corrected
 //!   by the general path's Newton iteration (`Integrator::newton`, the same code, on the state
 //!   spilled from the lanes) and the suspension-element statistics are taken from the step's
