@@ -10,6 +10,33 @@ use std::f64::consts::PI;
 use std::fmt;
 use std::str::FromStr;
 
+/// Narrowest distance between the two wheel paths (the track width B) a road call accepts, m:
+/// the least vehicle track of `ridesim_model::PHYSICAL_RANGES`.
+pub const MIN_TRACK_M: f64 = 0.1;
+
+/// Widest track width B a road call accepts, m: the largest vehicle track of
+/// `ridesim_model::PHYSICAL_RANGES` (a wider B only ever meant a mistyped value: 1e308 m gave
+/// NaN coherences).
+pub const MAX_TRACK_M: f64 = 10.0;
+
+/// Checks a track width B (`track_m`: the coherence model's B, the wheel paths of an OpenCRG
+/// road): finite and in [[`MIN_TRACK_M`], [`MAX_TRACK_M`]].
+///
+/// # Errors
+/// [`RoadError::InvalidParameter`] naming `track_m`, the value and m.
+pub fn check_track_m(track_m: f64) -> Result<f64, RoadError> {
+    if (MIN_TRACK_M..=MAX_TRACK_M).contains(&track_m) {
+        Ok(track_m)
+    } else {
+        Err(RoadError::InvalidParameter {
+            field: "track_m".into(),
+            value: track_m,
+            unit: "m",
+            requirement: format!("in [{MIN_TRACK_M}, {MAX_TRACK_M}] m (a vehicle's track)"),
+        })
+    }
+}
+
 /// How the right track is correlated with the left one.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -148,6 +175,9 @@ pub fn x_k1(x: f64) -> f64 {
     if x == 0.0 {
         return 1.0;
     }
+    if x == f64::INFINITY {
+        return 0.0; // The limit (√x·e^−x would be ∞·0).
+    }
     if x <= 2.0 {
         // I1(x) (A&S 9.8.3), valid for |x| <= 3.75.
         let t = (x / 3.75).powi(2);
@@ -178,6 +208,26 @@ pub fn x_k1(x: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn track_widths_outside_a_vehicle_range_are_refused() {
+        for b in [0.1, 1.535, 10.0] {
+            assert_eq!(check_track_m(b).unwrap(), b);
+        }
+        for b in [0.0, 0.099, 10.01, 1e308, f64::INFINITY, f64::NAN, -1.5] {
+            let e = check_track_m(b).unwrap_err().to_string();
+            assert!(e.starts_with("track_m must be in [0.1, 10] m"), "{e}");
+        }
+        assert_eq!(
+            check_track_m(1e308).unwrap_err().to_string(),
+            "track_m must be in [0.1, 10] m (a vehicle's track), got 1e308 m"
+        );
+        // Whatever B reaches it, the isotropic coherency stays a number: its limit at ∞ is 0.
+        assert_eq!(x_k1(f64::INFINITY), 0.0);
+        assert_eq!(x_k1(1e6), 0.0);
+        let g = CoherenceModel::Isotropic.coherency(1.0, f64::MAX, None);
+        assert_eq!(g, 0.0);
+    }
 
     #[test]
     fn bessel_reference_values() {

@@ -6,7 +6,7 @@
 //! wheel slightly outside ±B/2 still sees its track. An empty `$ROAD_CRG_MODS` block keeps the
 //! heights as written (the C-API's default modifiers would shift them so that z(0, 0) = 0).
 
-use crate::error::{RoadError, RoadResult, num, positive};
+use crate::error::{RoadError, RoadResult, num};
 use crate::profile::{MAX_DX_M, MAX_READ_SAMPLES, MIN_DX_M, TwoTrackProfile};
 use std::fmt::Write as _;
 
@@ -23,6 +23,9 @@ pub enum CrgFormat {
 /// [`TwoTrackProfile::from_opencrg`]: 1e8, 400 MB of f32 in the reader.
 pub const MAX_GRID_VALUES: usize = 100_000_000;
 
+/// Binary OpenCRG data is written in blocks of this many bytes, the last one NaN-padded.
+const BINARY_BLOCK_BYTES: usize = 80;
+
 /// Longest header record the format allows, characters.
 const MAX_HEADER_CHARS: usize = 72;
 
@@ -31,7 +34,7 @@ impl TwoTrackProfile {
     /// in the `$CT` block (each cut to 72 characters).
     ///
     /// # Errors
-    /// A non-positive track; for [`CrgFormat::Text`], a height with |z| ≥ 10 m (does not fit
+    /// A track outside [`crate::check_track_m`]; for [`CrgFormat::Text`], a height with |z| ≥ 10 m (does not fit
     /// the 10-character field; use [`CrgFormat::Binary`]).
     pub fn to_opencrg(
         &self,
@@ -39,7 +42,7 @@ impl TwoTrackProfile {
         format: CrgFormat,
         comment: &[String],
     ) -> RoadResult<Vec<u8>> {
-        positive("track_m", track_m, "m")?;
+        crate::check_track_m(track_m)?;
         let mut h = String::new();
         h.push_str("$CT\n");
         for line in comment {
@@ -92,7 +95,7 @@ impl TwoTrackProfile {
                     out.extend_from_slice(&(*r as f32).to_be_bytes());
                     out.extend_from_slice(&(*l as f32).to_be_bytes());
                 }
-                while !(out.len() - start).is_multiple_of(80) {
+                while !(out.len() - start).is_multiple_of(BINARY_BLOCK_BYTES) {
                     out.extend_from_slice(&f32::NAN.to_be_bytes());
                 }
             }
@@ -269,11 +272,12 @@ impl CrgHeader {
 
     /// The number of cross sections the header declares (`REFERENCE_LINE_END_U`, `_START_U`
     /// and `_INCREMENT`, with the reader's defaults 0 and 0.01 m and its rounding), if it
-    /// declares one the reader accepts; as f64, since it may exceed every integer type.
+    /// declares one the reader accepts (infinite for a line too long to count); as f64, since it
+    /// may exceed every integer type.
     fn declared_cross_sections(&self) -> Option<f64> {
         let end = self.end_u?;
         let steps = (end - self.start_u.unwrap_or(0.0)) / self.u_increment.unwrap_or(0.01) + 0.5;
-        (steps >= 0.0 && steps.is_finite()).then(|| steps.floor() + 1.0)
+        (steps >= 0.0).then(|| steps.floor() + 1.0)
     }
 
     /// `REFERENCE_LINE_END_U = …` with the start and increment it is counted from, for
@@ -302,8 +306,20 @@ impl CrgHeader {
                 num(inc)
             )));
         }
+        if let Some(end) = self.end_u {
+            // The reader refuses binary data that ends before it starts, but would read text
+            // data as a road of its own length.
+            let start = self.start_u.unwrap_or(0.0);
+            if end < start {
+                return Err(RoadError::Inconsistent(format!(
+                    "{what}: OpenCRG REFERENCE_LINE_END_U = {} m is before REFERENCE_LINE_START_U = {} m: the reference line must not run backwards",
+                    num(end),
+                    num(start)
+                )));
+            }
+        }
         let Some(records) = self.declared_cross_sections() else {
-            return Ok(()); // Binary data then fails in the reader before it allocates.
+            return Ok(()); // No END_U: binary data then fails in the reader before it allocates.
         };
         if records > MAX_READ_SAMPLES as f64 {
             return Err(RoadError::Inconsistent(format!(
@@ -338,6 +354,17 @@ impl CrgHeader {
                     self.declaration()
                 )));
             }
+            // Binary data comes in 80-byte blocks, the last one NaN-padded (as ridesim and the
+            // ASAM tools write it); a partial block is a file cut short, even where the cut
+            // falls in the padding. Data of exactly the declared records (no padding) is read
+            // too.
+            if have != need && !have.is_multiple_of(BINARY_BLOCK_BYTES) {
+                return Err(RoadError::Inconsistent(format!(
+                    "{what}: OpenCRG binary data is cut short: {have} bytes, not a whole number of {BINARY_BLOCK_BYTES}-byte blocks ({} blocks hold the {records} cross sections, {need} bytes, of {})",
+                    need.div_ceil(BINARY_BLOCK_BYTES),
+                    self.declaration()
+                )));
+            }
         }
         Ok(())
     }
@@ -358,7 +385,7 @@ impl TwoTrackProfile {
     ///
     /// # Errors
     /// An unreadable file ([`RoadError::Parse`] naming `what`), a grid beyond the limits or
-    /// beyond its data, a spacing outside [[`MIN_DX_M`], [`MAX_DX_M`]], a missing `track_m`
+    /// beyond its data, a spacing outside [[`MIN_DX_M`], [`MAX_DX_M`]], a missing `track_m` (or one outside [`crate::check_track_m`])
     /// for a multi-section grid, a wheel path outside the grid's v range or through a NaN
     /// hole, heights that are not finite or beyond ±[`crate::MAX_ABS_HEIGHT_M`].
     pub fn from_opencrg(bytes: &[u8], what: &str, track_m: Option<f64>) -> RoadResult<Self> {
@@ -387,7 +414,7 @@ impl TwoTrackProfile {
         }
         let (vl, vr) = match track_m {
             Some(b) => {
-                positive("track_m", b, "m")?;
+                crate::check_track_m(b)?;
                 (b / 2.0, -b / 2.0)
             }
             None if nv == 2 => (v1, v0),

@@ -406,10 +406,15 @@ impl RoadEvent {
     }
 }
 
-/// Checks every event of a spec (at most [`MAX_EVENTS`]).
+/// Checks every event of a spec (at most [`MAX_EVENTS`]), then what they add up to where they
+/// overlap: on each track, the summed height the events add at every node of the road's grid
+/// (the values [`add_events`] adds) must stay within ±[`MAX_EVENT_HEIGHT_M`], as one event's
+/// must (100 overlapping 5 cm potholes are a 5 m hole, not a road).
 ///
 /// # Errors
-/// Too many events; the first invalid event ([`RoadEvent::validate`]).
+/// Too many events; the first invalid event ([`RoadEvent::validate`]); a summed height beyond
+/// ±[`MAX_EVENT_HEIGHT_M`], naming the track, the position, the sum and the events that overlap
+/// there.
 pub fn validate_events(events: &[RoadEvent], road_length_m: f64, dx_m: f64) -> RoadResult<()> {
     if events.len() > MAX_EVENTS {
         return Err(RoadError::InvalidParameter {
@@ -422,7 +427,147 @@ pub fn validate_events(events: &[RoadEvent], road_length_m: f64, dx_m: f64) -> R
     for (i, e) in events.iter().enumerate() {
         e.validate(i, road_length_m, dx_m)?;
     }
+    // The nodes of the grid: as `RoadSpec::samples` counts them.
+    let nodes = (road_length_m / dx_m - 1e-9).ceil().max(1.0) as usize + 1;
+    for (side, on) in [
+        ("left", Tracks::left as fn(Tracks) -> bool),
+        ("right", Tracks::right),
+    ] {
+        let Some(peak) = summed_peak(events, dx_m, nodes, on) else {
+            continue;
+        };
+        if peak.sum_m.abs() > MAX_EVENT_HEIGHT_M + SUM_TOLERANCE_M {
+            // Rounded to 1 nm for the message, as `TwoTrackProfile::s_m`.
+            let s_m = (peak.node as f64 * dx_m * 1e9).round() / 1e9;
+            let mut names: Vec<String> = peak
+                .overlapping
+                .iter()
+                .take(4)
+                .map(|i| format!("events[{i}]"))
+                .collect();
+            if peak.overlapping.len() > 4 {
+                names.push("…".into());
+            }
+            return Err(RoadError::InvalidParameter {
+                field: format!(
+                    "events summed on the {side} track at s = {} m ({}: {} events overlap there)",
+                    num(s_m),
+                    names.join(", "),
+                    peak.overlapping.len()
+                ),
+                value: (peak.sum_m * 1e9).round() / 1e9,
+                unit: "m",
+                requirement: format!("within ±{MAX_EVENT_HEIGHT_M} m, as one event"),
+            });
+        }
+    }
     Ok(())
+}
+
+/// Rounding allowed on a summed event height, m (twenty 5 cm potholes sum to 1 m + 1 ulp).
+const SUM_TOLERANCE_M: f64 = 1e-9;
+
+/// Where the events of one track add up to the most (in magnitude).
+struct SummedPeak {
+    /// The node, i (at s = i·Δx).
+    node: usize,
+    /// The summed height there, m.
+    sum_m: f64,
+    /// The events (indices into the spec's array) that add a height there.
+    overlapping: Vec<usize>,
+}
+
+/// The node of a grid of `nodes` nodes `dx_m` apart where the events on a track (`on`) add up to
+/// the largest magnitude, `None` without events there. A sweep over the nodes the events touch,
+/// in their order along the road: a node costs one evaluation per event whose cells touch it,
+/// as in [`add_events`], but a step costs only its edge (its full height after it is a level
+/// carried on), and the nodes that no event touches cost nothing.
+fn summed_peak(
+    events: &[RoadEvent],
+    dx_m: f64,
+    nodes: usize,
+    on: fn(Tracks) -> bool,
+) -> Option<SummedPeak> {
+    let last = nodes.checked_sub(1)?;
+    // (first node, last node, event index): the nodes where the event's value may vary, as in
+    // `RoadEvent::add_to`; a step keeps its full height after its last node.
+    let mut spans: Vec<(usize, usize, usize)> = events
+        .iter()
+        .enumerate()
+        .filter(|(_, e)| on(e.tracks()))
+        .map(|(i, e)| {
+            let first = ((e.at_m() / dx_m).floor() as i64 - 1).max(0) as usize;
+            let end = match e {
+                RoadEvent::Step { at_m, .. } => (at_m / dx_m).ceil() as usize + 1,
+                _ => ((e.at_m() + e.extent_m()) / dx_m).ceil() as usize + 1,
+            };
+            (first.min(last), end.min(last), i)
+        })
+        .collect();
+    if spans.is_empty() {
+        return None;
+    }
+    spans.sort_unstable();
+    let mut best: Option<(usize, f64)> = None;
+    let mut keep = |node: usize, sum: f64| {
+        if best.is_none_or(|(_, b)| sum.abs() > b.abs()) {
+            best = Some((node, sum));
+        }
+    };
+    // Steps passed (their full heights) and the spans the sweep is in.
+    let mut level = 0.0;
+    let mut active: Vec<(usize, usize, usize)> = Vec::new();
+    let (mut next, mut node) = (0, 0);
+    while node <= last {
+        if active.is_empty() {
+            // No event varies here: the level of the steps passed, up to the next span.
+            match spans.get(next) {
+                Some(&(first, ..)) if first > node => {
+                    keep(node, level);
+                    node = first;
+                }
+                Some(_) => {}
+                None => {
+                    keep(node, level);
+                    break;
+                }
+            }
+        }
+        while let Some(&span) = spans.get(next).filter(|s| s.0 <= node) {
+            active.push(span);
+            next += 1;
+        }
+        let s_m = node as f64 * dx_m;
+        let sum = level
+            + active
+                .iter()
+                .map(|&(.., i)| events[i].node_value_m(s_m, dx_m))
+                .sum::<f64>();
+        keep(node, sum);
+        active.retain(|&(_, end, i)| {
+            if end > node {
+                return true;
+            }
+            if let RoadEvent::Step { height_m, .. } = events[i] {
+                level += height_m;
+            }
+            false
+        });
+        node += 1;
+    }
+    let (node, sum_m) = best?;
+    let s_m = node as f64 * dx_m;
+    let overlapping = events
+        .iter()
+        .enumerate()
+        .filter(|(_, e)| on(e.tracks()) && e.node_value_m(s_m, dx_m) != 0.0)
+        .map(|(i, _)| i)
+        .collect();
+    Some(SummedPeak {
+        node,
+        sum_m,
+        overlapping,
+    })
 }
 
 /// Adds every event to its tracks, in order (overlapping events add up).
@@ -497,6 +642,112 @@ mod tests {
         assert_eq!(t.height_at_m(2.5), 0.075);
         assert!((t.height_at_m(4.35) - 0.0375).abs() < 1e-12);
         assert_eq!(t.height_at_m(4.9), 0.0);
+    }
+
+    fn pothole(at_m: f64, depth_m: f64, tracks: Tracks) -> RoadEvent {
+        RoadEvent::Pothole {
+            at_m,
+            depth_m,
+            length_m: 0.5,
+            tracks,
+        }
+    }
+
+    #[test]
+    fn overlapping_events_are_summed_against_the_height_limit() {
+        // 100 overlapping 5 cm potholes: a 5 m hole, refused with the sum, where, and who.
+        let many: Vec<RoadEvent> = (0..100)
+            .map(|i| pothole(10.0 + 0.001 * i as f64, 0.05, Tracks::Both))
+            .collect();
+        let e = validate_events(&many, 100.0, 0.05).unwrap_err().to_string();
+        assert!(
+            e.starts_with("events summed on the left track at s = 10.")
+                && e.contains(
+                    "(events[0], events[1], events[2], events[3], …: 100 events overlap there)"
+                )
+                && e.ends_with("must be within ±1 m, as one event, got -5 m"),
+            "{e}"
+        );
+        assert!(!e.contains('\n'));
+        // Twenty of them reach the limit, to rounding, and are accepted; on alternate tracks
+        // forty are.
+        assert!(validate_events(&many[..20], 100.0, 0.05).is_ok());
+        assert!(validate_events(&many[..21], 100.0, 0.05).is_err());
+        let alternate: Vec<RoadEvent> = (0..40)
+            .map(|i| {
+                let tracks = if i % 2 == 0 {
+                    Tracks::Left
+                } else {
+                    Tracks::Right
+                };
+                pothole(10.0, 0.05, tracks)
+            })
+            .collect();
+        assert!(validate_events(&alternate, 100.0, 0.05).is_ok());
+        let e = validate_events(
+            &[alternate.clone(), vec![pothole(10.2, 0.1, Tracks::Right)]].concat(),
+            100.0,
+            0.05,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("on the right track at s = 10.25 m")
+                && e.contains("21 events overlap there")
+                && e.ends_with("got -1.1 m"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn the_summed_height_is_what_the_grid_carries() {
+        let ok = |events: &[RoadEvent]| validate_events(events, 100.0, 0.05);
+        let cleat = |at_m: f64, height_m: f64| RoadEvent::Cleat {
+            at_m,
+            height_m,
+            length_m: 1.0,
+            tracks: Tracks::Both,
+        };
+        let step = |at_m: f64, height_m: f64| RoadEvent::Step {
+            at_m,
+            height_m,
+            tracks: Tracks::Both,
+        };
+        let bump = |at_m: f64| RoadEvent::Bump {
+            at_m,
+            height_m: 0.6,
+            length_m: 1.0,
+            tracks: Tracks::Both,
+        };
+        // Boxes that abut (also off the grid), or that cancel, never add up.
+        assert!(ok(&[cleat(1.0, 0.6), cleat(2.0, 0.6)]).is_ok());
+        assert!(ok(&[cleat(1.013, 0.6), cleat(2.013, 0.6)]).is_ok());
+        assert!(ok(&[cleat(1.0, 0.9), pothole(1.2, 0.9, Tracks::Both)]).is_ok());
+        // Less than a cell of overlap is averaged away on the grid; more adds up.
+        assert!(ok(&[cleat(1.0, 0.6), cleat(1.96, 0.6)]).is_ok());
+        assert!(ok(&[cleat(1.0, 0.6), cleat(1.9, 0.6)]).is_err());
+        // Steps keep their height to the end of the road: two 0.6 m steps up are 1.2 m from
+        // the second on; a step back down in between keeps them apart.
+        let e = ok(&[step(5.0, 0.6), step(50.0, 0.6)])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("at s = 50.05 m (events[0], events[1]: 2 events overlap there)")
+                && e.ends_with("got 1.2 m"),
+            "{e}"
+        );
+        assert!(ok(&[step(5.0, 0.6), step(20.0, -0.6), step(50.0, 0.6)]).is_ok());
+        assert!(ok(&[step(5.0, -0.8), pothole(60.0, 0.5, Tracks::Left)]).is_err());
+        assert!(ok(&[step(5.0, 0.8), pothole(60.0, 0.5, Tracks::Left)]).is_ok());
+        // Smooth shapes: the sum between two peaks is found where it is largest.
+        assert!(ok(&[bump(1.0), bump(1.9)]).is_ok());
+        let e = ok(&[bump(1.0), bump(1.1)]).unwrap_err().to_string();
+        assert!(e.contains("at s = 1.55 m") && e.contains("got 1.17"), "{e}");
+        // A thousand steps on a road of 2 · 10^7 nodes: only their edges are looked at.
+        let stairs: Vec<RoadEvent> = (0..1000)
+            .map(|i| step(1.0 + i as f64, if i % 2 == 0 { 0.9 } else { -0.9 }))
+            .collect();
+        assert!(validate_events(&stairs, 1e6, 0.05).is_ok());
     }
 
     #[test]

@@ -2,7 +2,7 @@
 //! road (so the periodic record never wraps into the used part), with the right track mixed
 //! from the left one and an independent field line by line.
 
-use crate::error::{RoadError, RoadResult, num, positive};
+use crate::error::{RoadError, RoadResult, num};
 use crate::profile::{MAX_ABS_HEIGHT_M, TwoTrackProfile};
 use crate::spec::{AmplitudeMode, RoadSpec};
 use rand::{RngExt, SeedableRng};
@@ -92,12 +92,12 @@ fn uniform_half_width(gamma: f64) -> f64 {
 /// the spec's events ([`crate::RoadEvent`]) are then added to the sampled tracks.
 ///
 /// # Errors
-/// Any [`RoadSpec::validate`] error; `track_m` not positive and finite; a generated height
+/// Any [`RoadSpec::validate`] error; `track_m` outside [`crate::check_track_m`]; a generated height
 /// that is not finite or beyond ±[`crate::MAX_ABS_HEIGHT_M`] (an extreme spec within the
 /// limits of `validate`, such as Gd(n0) = 1 m³ with waviness 5 down to n_min = 1e-8 cycles/m).
 pub fn generate(spec: &RoadSpec, track_m: f64) -> RoadResult<TwoTrackProfile> {
     spec.validate()?;
-    positive("track_m", track_m, "m")?;
+    crate::check_track_m(track_m)?;
     let (mut left_m, mut right_m) = if spec.smooth {
         let n = spec.samples();
         (vec![0.0; n], vec![0.0; n])

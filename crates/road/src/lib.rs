@@ -70,7 +70,9 @@ pub use analysis::{
     gd_n0_m3_from_iri, iri_expected_m_per_km, iri_m_per_km, kurtosis, welch, welch_signal,
 };
 pub use class::{ISO_N_MAX_CYCLES_PER_M, ISO_N_MIN_CYCLES_PER_M, Iso8608Class, N0_CYCLES_PER_M};
-pub use coherence::{AmmonParameters, CoherenceModel, x_k1};
+pub use coherence::{
+    AmmonParameters, CoherenceModel, MAX_TRACK_M, MIN_TRACK_M, check_track_m, x_k1,
+};
 pub use crg::CrgFormat;
 pub use crg::MAX_GRID_VALUES;
 pub use error::{RoadError, RoadResult};

@@ -1,6 +1,7 @@
 //! A two-track road profile on a uniform grid, and its CSV form (`s_m,left_m,right_m`).
 
 use crate::error::{RoadError, RoadResult, clip, num, positive};
+use std::borrow::Cow;
 use std::fmt::Write as _;
 
 /// Most samples per track a profile read from a file (CSV rows, OpenCRG cross sections) may
@@ -119,7 +120,8 @@ impl TwoTrackProfile {
 
     /// Reads a CSV (with the `csv` crate) with (at least) the columns `s_m`, `left_m` and
     /// `right_m`, in any order; header names and values may be quoted and surrounded by
-    /// spaces, lines may end in `\n` or `\r\n`. Blank lines and lines starting with `#` are
+    /// spaces, lines may end in `\n`, `\r\n` or a lone `\r` (classic Mac OS text; endings may be
+    /// mixed), each one line in messages. Blank lines and lines starting with `#` are
     /// skipped. The spacing must be uniform: every s_m within 1e-6·Δx (+1e-9 m) of s_0 + i·Δx
     /// with Δx = (s_last − s_0)/(rows − 1).
     ///
@@ -135,6 +137,9 @@ impl TwoTrackProfile {
 
     /// [`TwoTrackProfile::from_csv`] with at most `max_rows` data rows.
     fn from_csv_limited(text: &str, what: &str, max_rows: usize) -> RoadResult<Self> {
+        // The csv crate ends records at a lone CR but comments only at LF: a file with lone CR
+        // endings is read as the same file with LF endings (one copy of the text, in one pass).
+        let text = &*lone_cr_as_lf(text);
         let err = |line: u64, message: String| RoadError::Profile {
             what: what.to_string(),
             line: usize::try_from(line).unwrap_or(usize::MAX),
@@ -285,16 +290,44 @@ impl TwoTrackProfile {
     }
 }
 
-/// 1-based line numbers of csv records. The csv crate's own record positions start where the
-/// previous record ended (before the comment and blank lines it skipped, and its line count
-/// misses those lines), so the line of a record is found from that byte: the first line from
-/// there that is neither empty nor a `#` comment, the lines the reader skips.
+/// `text` with every lone CR (one not followed by LF) replaced by LF, so that each line ends in
+/// LF or CRLF; borrowed, without a copy, when there is none. Byte offsets and line numbers are
+/// unchanged.
+fn lone_cr_as_lf(text: &str) -> Cow<'_, str> {
+    let b = text.as_bytes();
+    let lone = |i: usize| b[i] == b'\r' && b.get(i + 1) != Some(&b'\n');
+    if !(0..b.len()).any(lone) {
+        return Cow::Borrowed(text);
+    }
+    let mut out = String::with_capacity(text.len());
+    let mut rest = text;
+    while let Some(i) = rest.find('\r') {
+        out.push_str(&rest[..i]);
+        let after = &rest[i + 1..];
+        out.push(if after.starts_with('\n') { '\r' } else { '\n' });
+        rest = after;
+    }
+    out.push_str(rest);
+    Cow::Owned(out)
+}
+
+/// 1-based line numbers of csv records. A line ends at `\n`, `\r\n` or a lone `\r` (the record
+/// terminators of the csv crate). The csv crate's own record positions start where the previous
+/// record ended (before the comment and blank lines it skipped, and its line count misses those
+/// lines), so the line of a record is found from that byte: the first line from there that is
+/// neither empty nor a `#` comment, the lines the reader skips.
+///
+/// The work is linear in the text: each call counts the line ends between the previous
+/// position and this one, then looks at the lines the reader skipped and at most the first line
+/// of the record, never at the rest of the text.
 struct LineIndex<'t> {
     text: &'t [u8],
     /// Bytes counted so far.
     byte: usize,
     /// Line number of `byte`.
     line: u64,
+    /// Bytes looked at so far (the tests bound it).
+    scanned: u64,
 }
 
 impl<'t> LineIndex<'t> {
@@ -303,6 +336,35 @@ impl<'t> LineIndex<'t> {
             text: text.as_bytes(),
             byte: 0,
             line: 1,
+            scanned: 0,
+        }
+    }
+
+    /// Whether the byte at `i` ends a line: a `\n`, or a `\r` not followed by `\n` (the `\n`
+    /// of a `\r\n` ends it).
+    fn ends_line(&self, i: usize) -> bool {
+        match self.text[i] {
+            b'\n' => true,
+            b'\r' => self.text.get(i + 1) != Some(&b'\n'),
+            _ => false,
+        }
+    }
+
+    /// The line starting at `from`: its end (the first `\r` or `\n`, or the end of the text)
+    /// and where the next line starts.
+    fn line_at(&mut self, from: usize) -> (usize, usize) {
+        let rest = &self.text[from..];
+        match rest.iter().position(|&c| c == b'\n' || c == b'\r') {
+            Some(k) => {
+                self.scanned += k as u64 + 1;
+                let end = from + k;
+                let crlf = self.text[end] == b'\r' && self.text.get(end + 1) == Some(&b'\n');
+                (end, end + 1 + usize::from(crlf))
+            }
+            None => {
+                self.scanned += rest.len() as u64;
+                (self.text.len(), self.text.len())
+            }
         }
     }
 
@@ -314,19 +376,22 @@ impl<'t> LineIndex<'t> {
         if b < self.byte {
             (self.byte, self.line) = (0, 1);
         }
-        let newlines = self.text[self.byte..b]
-            .iter()
-            .filter(|&&c| c == b'\n')
-            .count();
-        self.line += newlines as u64;
+        let ends = (self.byte..b).filter(|&i| self.ends_line(i)).count();
+        self.scanned += (b - self.byte) as u64;
+        self.line += ends as u64;
         self.byte = b;
         let mut line = self.line;
-        for segment in self.text[b..].split(|&c| c == b'\n') {
-            let segment = segment.strip_suffix(b"\r").unwrap_or(segment);
-            if !segment.is_empty() && segment[0] != b'#' {
+        let mut at = b;
+        loop {
+            let (end, next) = self.line_at(at);
+            if end > at && self.text[at] != b'#' {
                 break;
             }
             line += 1;
+            if end == self.text.len() {
+                break;
+            }
+            at = next;
         }
         line
     }
@@ -384,6 +449,98 @@ mod tests {
         .unwrap_err()
         .to_string();
         assert!(e.starts_with("w.csv, line 5: column `left_m`"), "{e}");
+    }
+
+    /// `rows` data rows of a uniform profile, with a comment and a blank line after the header,
+    /// every line ending in `end`.
+    fn profile_text(rows: usize, end: &str) -> String {
+        let mut t = format!("# made by a test{end}s_m,left_m,right_m{end}{end}");
+        for i in 0..rows {
+            t.push_str(&format!(
+                "{},{},{}{end}",
+                i as f64 * 0.05,
+                i % 7,
+                -((i % 3) as f64)
+            ));
+        }
+        t
+    }
+
+    #[test]
+    fn lone_cr_line_endings_read_like_lf() {
+        // Classic Mac OS text: every line ends in a lone CR. The rows, the spacing and the line
+        // numbers of messages are those of the same file with LF or CRLF.
+        let lf = TwoTrackProfile::from_csv(&profile_text(2000, "\n"), "lf.csv").unwrap();
+        for end in ["\r", "\r\n"] {
+            let p = TwoTrackProfile::from_csv(&profile_text(2000, end), "cr.csv").unwrap();
+            assert_eq!(p, lf, "{end:?}");
+        }
+        assert_eq!(lf.len(), 2000);
+        assert_eq!((lf.left_m[8], lf.right_m[8]), (1.0, -2.0));
+        // A bad value on the last row: line 4 + 1999 in every convention, and in a file that
+        // mixes them.
+        for end in ["\n", "\r", "\r\n"] {
+            let text = profile_text(2000, end) + &format!("100,x,0{end}");
+            let e = TwoTrackProfile::from_csv(&text, "p.csv")
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.starts_with("p.csv, line 2004: column `left_m`"),
+                "{end:?}: {e}"
+            );
+        }
+        let mixed = "# c\rs_m,left_m,right_m\r\n\r0,1,2\n\n# d\r0.1,1,2\r\n0.2,y,2\r";
+        let e = TwoTrackProfile::from_csv(mixed, "m.csv")
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("m.csv, line 8: column `left_m`"), "{e}");
+    }
+
+    #[test]
+    fn line_numbers_cost_linear_work() {
+        // Every record's line is found by looking at each byte of the text a bounded number of
+        // times, whatever the line endings (a lone CR once made every lookup scan to the end of
+        // the file: quadratic time).
+        for end in ["\n", "\r", "\r\n"] {
+            // Without the comment line: the csv crate ends comments at LF only (`from_csv`
+            // reads lone CRs as LF for that).
+            let text = profile_text(20_000, end).replacen("# made by a test", "", 1);
+            let mut reader = csv::ReaderBuilder::new()
+                .has_headers(false)
+                .flexible(true)
+                .comment(Some(b'#'))
+                .trim(csv::Trim::All)
+                .from_reader(text.as_bytes());
+            let mut lines = LineIndex::new(&text);
+            let mut record = csv::StringRecord::new();
+            let mut last = 0;
+            while reader.read_record(&mut record).unwrap() {
+                last = lines.record_line(record.position().unwrap().byte());
+            }
+            assert_eq!(last, 20_003, "{end:?}");
+            assert!(
+                lines.scanned <= 3 * text.len() as u64,
+                "{end:?}: {} bytes looked at for {} bytes of text",
+                lines.scanned,
+                text.len()
+            );
+        }
+    }
+
+    #[test]
+    fn lone_crs_become_lf_and_nothing_else_changes() {
+        assert!(matches!(lone_cr_as_lf("a\r\nb\n"), Cow::Borrowed(_)));
+        assert_eq!(lone_cr_as_lf("a\rb\r\n\r\rc\rä\r"), "a\nb\r\n\n\nc\nä\n");
+        assert_eq!(lone_cr_as_lf("\r"), "\n");
+    }
+
+    #[test]
+    fn a_large_lone_cr_file_reads_every_row() {
+        let text = profile_text(200_000, "\r");
+        let p = TwoTrackProfile::from_csv(&text, "big.csv").unwrap();
+        assert_eq!(p.len(), 200_000);
+        assert_eq!(p.left_m[199_999], (199_999 % 7) as f64);
+        assert!((p.dx_m - 0.05).abs() < 1e-12);
     }
 
     #[test]

@@ -165,3 +165,114 @@ fn control_characters_in_the_name_are_escaped() {
         .to_string();
     assert!(e.starts_with("road file a\\nb\\u{1b}.crg: OpenCRG"), "{e}");
 }
+
+#[test]
+fn binary_data_cut_in_its_padding_is_refused() {
+    // 500 m at 5 cm: 10001 records of 8 bytes, 80008 bytes in 1001 blocks of 80 (72 bytes of
+    // NaN padding). Every cut, even one byte into the padding, is a file cut short.
+    let crg = profile(500.0)
+        .to_opencrg(1.5, CrgFormat::Binary, &[])
+        .unwrap();
+    let data_at = crg.windows(5).position(|w| w == b"$$$$\n").unwrap() + 5;
+    assert_eq!(crg.len() - data_at, 80_080);
+    for cut in [1, 2, 71] {
+        let e = error(&crg[..crg.len() - cut]);
+        assert!(
+            e.contains(&format!(
+                "OpenCRG binary data is cut short: {} bytes, not a whole number of 80-byte blocks (1001 blocks hold the 10001 cross sections, 80008 bytes",
+                80_080 - cut
+            )) && e.contains("REFERENCE_LINE_END_U = 500 m"),
+            "{cut}: {e}"
+        );
+    }
+    // Into the records themselves: the count of what is left.
+    let e = error(&crg[..crg.len() - 73]);
+    assert!(
+        e.contains("data ends after 10000 of 10001 cross sections"),
+        "{e}"
+    );
+    // Exactly the records (72 bytes cut: a writer that does not pad) reads; so does the
+    // padded file and one with an extra block.
+    assert_eq!(
+        TwoTrackProfile::from_opencrg(&crg[..data_at + 80_008], "x", None)
+            .unwrap()
+            .len(),
+        10001
+    );
+    let mut longer = crg.clone();
+    longer.extend_from_slice(&[0x7f, 0xc0, 0, 0].repeat(20));
+    assert_eq!(
+        TwoTrackProfile::from_opencrg(&longer, "x", None)
+            .unwrap()
+            .len(),
+        10001
+    );
+}
+
+#[test]
+fn a_reference_line_that_ends_before_it_starts_is_refused() {
+    let p = profile(100.0);
+    for format in [CrgFormat::Text, CrgFormat::Binary] {
+        let crg = p.to_opencrg(1.5, format, &[]).unwrap();
+        for (start, end) in [("600", "100"), ("0", "-5"), ("1e308", "-1e308")] {
+            let bad = with_header(
+                &with_header(&crg, "REFERENCE_LINE_START_U", start),
+                "REFERENCE_LINE_END_U",
+                end,
+            );
+            let e = error(&bad);
+            assert!(
+                e.contains(&format!(
+                    "OpenCRG REFERENCE_LINE_END_U = {end} m is before REFERENCE_LINE_START_U = {start} m"
+                )),
+                "{format:?} {start} {end}: {e}"
+            );
+        }
+        // A line too long to count is beyond the limit.
+        let bad = with_header(
+            &with_header(&crg, "REFERENCE_LINE_START_U", "-1e308"),
+            "REFERENCE_LINE_END_U",
+            "1e308",
+        );
+        let e = error(&bad);
+        assert!(
+            e.contains("declares inf cross sections, more than the limit"),
+            "{e}"
+        );
+        // Start and end moved together still read.
+        let moved = with_header(
+            &with_header(&crg, "REFERENCE_LINE_START_U", "600"),
+            "REFERENCE_LINE_END_U",
+            "700",
+        );
+        assert_eq!(
+            TwoTrackProfile::from_opencrg(&moved, "x", None)
+                .unwrap()
+                .len(),
+            2001
+        );
+    }
+}
+
+#[test]
+fn the_track_width_is_checked_where_it_picks_the_wheel_paths() {
+    let p = profile(10.0);
+    let crg = p.to_opencrg(1.5, CrgFormat::Binary, &[]).unwrap();
+    for b in [1e308, f64::INFINITY, f64::NAN, 0.0, -1.5, 0.05, 10.5] {
+        let e = TwoTrackProfile::from_opencrg(&crg, "x.crg", Some(b))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("track_m must be in [0.1, 10] m (a vehicle's track), got "),
+            "{b}: {e}"
+        );
+        assert!(p.to_opencrg(b, CrgFormat::Text, &[]).is_err(), "{b}");
+        let spec = RoadSpec {
+            length_m: 10.0,
+            ..RoadSpec::class_preset(Iso8608Class::C)
+        };
+        let e = generate(&spec, b).unwrap_err().to_string();
+        assert!(e.starts_with("track_m must be in [0.1, 10] m"), "{b}: {e}");
+    }
+    assert!(TwoTrackProfile::from_opencrg(&crg, "x", Some(1.5)).is_ok());
+}
