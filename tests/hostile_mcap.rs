@@ -176,10 +176,39 @@ fn bad_data_on_standard_input() {
 #[test]
 fn a_pipe_beyond_the_memory_limit_is_one_line() {
     let dir = scratch("hostile_stdin_limit");
-    // 1 GiB + 1 byte of zeros: more than is read from a pipe.
-    let run = inspect_pipe(&dir, vec![0u8; (1 << 30) + 1]);
+    // The MCAP magic, then zeros to 1 GiB + 1 byte: more than is read from a pipe.
+    let mut bytes = vec![0u8; (1 << 30) + 1];
+    bytes[..8].copy_from_slice(mcap::MAGIC);
+    let run = inspect_pipe(&dir, bytes);
     assert_bad_input(&run, &["standard input", "more than 1024 MiB"]);
     assert!(run.stdout.is_empty(), "{}", run.stdout);
+}
+
+#[test]
+fn a_stream_that_is_not_mcap_is_refused_from_its_magic() {
+    // 1 GiB + 1 byte of zeros through a pipe: not MCAP, said after its first 8 bytes (the
+    // writer then meets a closed pipe), not after reading 1 GiB.
+    let dir = scratch("hostile_stdin_not_mcap");
+    let start = Instant::now();
+    let run = inspect_pipe(&dir, vec![0u8; (1 << 30) + 1]);
+    assert_bad_input(&run, &["-: ", "check(s) failed", "Bad magic"]);
+    assert!(!run.stderr.contains("MiB"), "{}", run.stderr);
+    eprintln!("1 GiB of zeros on a pipe refused in {:?}", start.elapsed());
+    // Devices: endless random bytes or zeros (`inspect` once read 1 GiB of /dev/urandom
+    // first, 12.9 s, then said "more than 1024 MiB").
+    for device in ["/dev/urandom", "/dev/zero"] {
+        if !Path::new(device).exists() {
+            continue;
+        }
+        let run = inspect_in(&dir, device, Stdio::null());
+        assert_bad_input(&run, &[device, "check(s) failed", "Bad magic"]);
+        assert!(run.stdout.contains("result: FAILED"), "{}", run.stdout);
+        assert!(run.stdout.contains("(8 bytes)"), "{device}: {}", run.stdout);
+    }
+    // The same through standard input.
+    let zero = std::fs::File::open("/dev/zero").unwrap();
+    let run = inspect_in(&dir, "-", Stdio::from(zero));
+    assert_bad_input(&run, &["check(s) failed", "Bad magic"]);
 }
 
 #[test]

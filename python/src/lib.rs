@@ -579,6 +579,8 @@ fn leaf_values(v: &Value, values: &mut Vec<f64>, shape: &mut u64) {
 /// The signals of a ridesim MCAP file as columns: per topic (all JSON and CDR topics but the
 /// 3D scene by default, or those named), `log_time_s` (from the first message of the file) and
 /// every numeric or boolean field by its dotted path; a field missing from a message is NaN.
+/// The file is held in memory: at most `ridesim_record::MAX_IN_MEMORY_BYTES` (4 GiB), and it
+/// must start with the MCAP magic (checked before the rest is read).
 #[pyfunction]
 #[pyo3(signature = (path, *, topics=None))]
 fn read_mcap<'py>(
@@ -588,8 +590,11 @@ fn read_mcap<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     type Columns = BTreeMap<String, (Vec<f64>, BTreeMap<String, Vec<f64>>)>;
     let read = || -> Result<Columns, String> {
-        let bytes = std::fs::read(&path)
-            .map_err(|e| format!("cannot read MCAP file {}: {e}", path.display()))?;
+        // Bounded before anything large is allocated: the MCAP magic is checked first (so
+        // `/dev/zero` or a sparse file of zeros is refused at once), at most
+        // MAX_IN_MEMORY_BYTES (4 GiB) are read, a directory is refused.
+        let bytes = ridesim_record::read_mcap_bytes(&path, ridesim_record::MAX_IN_MEMORY_BYTES)
+            .map_err(|e| e.to_string())?;
         let stream = mcap::MessageStream::new(&bytes)
             .map_err(|e| format!("{} is not a readable MCAP file: {e}", path.display()))?;
         let mut by_topic: Columns = BTreeMap::new();

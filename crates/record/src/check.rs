@@ -15,7 +15,9 @@
 //! limits ([`FileCheck::MAX_RECORD_BYTES`], [`FileCheck::MAX_CHUNK_UNCOMPRESSED_BYTES`],
 //! [`FileCheck::MAX_ZSTD_RATIO`], [`FileCheck::MAX_LZ4_RATIO`]); the work is bounded too
 //! ([`FileCheck::MAX_DECOMPRESSION_RATIO`], [`FileCheck::MAX_RECORDS`]). Non-seekable input is
-//! read into memory up to [`FileCheck::MAX_STREAM_BYTES`].
+//! read into memory up to [`FileCheck::MAX_STREAM_BYTES`], once its first 8 bytes are the MCAP
+//! magic (data that is not MCAP is reported from them). [`read_mcap_bytes`] reads a whole file
+//! into memory the same way for readers that need it, within [`MAX_IN_MEMORY_BYTES`].
 
 use mcap::records::{self, Record, op};
 use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
@@ -230,27 +232,130 @@ impl FileCheck {
     pub const MAX_STREAM_BYTES: u64 = 1 << 30;
 
     /// Checks MCAP data read to its end from `reader`, for input that cannot seek (standard
-    /// input, a pipe): the data is read into memory, at most [`Self::MAX_STREAM_BYTES`], then
-    /// checked with [`check_bytes`].
+    /// input, a pipe, a device): the first 8 bytes are read and checked first, so that data
+    /// that is not MCAP (`/dev/urandom`, `/dev/zero`) is reported at once from them (the
+    /// findings of [`check_bytes`] on those bytes, `size_bytes` what was read); MCAP data is
+    /// then read into memory, at most [`Self::MAX_STREAM_BYTES`], and checked with
+    /// [`check_bytes`].
     ///
     /// # Errors
     /// An I/O error of the reader, or [`io::ErrorKind::FileTooLarge`] beyond the limit.
     pub fn check_stream<R: Read>(reader: R) -> io::Result<FileCheck> {
-        let mut bytes = Vec::new();
-        reader
-            .take(Self::MAX_STREAM_BYTES + 1)
-            .read_to_end(&mut bytes)?;
-        if bytes.len() as u64 > Self::MAX_STREAM_BYTES {
-            return Err(io::Error::new(
-                io::ErrorKind::FileTooLarge,
-                format!(
-                    "more than {} MiB from a non-seekable input (pipe): save it to a file and check that",
-                    Self::MAX_STREAM_BYTES >> 20
-                ),
-            ));
-        }
+        let bytes = match read_magic_first(reader, Self::MAX_STREAM_BYTES, None)? {
+            Ok(bytes) | Err(bytes) => bytes,
+        };
         Ok(check_bytes(&bytes))
     }
+}
+
+/// Largest MCAP file [`read_mcap_bytes`] reads into memory (for a reader that needs the whole
+/// file, such as the Python `read_mcap`): 4 GiB, past a one-hour drive recorded at the default
+/// rates (about 2.2 GB). The checker itself streams files and needs no such limit.
+pub const MAX_IN_MEMORY_BYTES: u64 = 4 << 30;
+
+/// Reads `reader` to its end in memory, the MCAP magic first: `Err` with the bytes read (at
+/// most 8) if they are not the magic, before anything else is read or allocated; `Ok` with all
+/// the data otherwise. More than `limit` bytes in all is an [`io::ErrorKind::FileTooLarge`]
+/// error (a reader that never ends, such as a device, is read no further than that). `size`,
+/// when known (a regular file), is reserved at once, within the limit, once the magic is read.
+fn read_magic_first<R: Read>(
+    mut reader: R,
+    limit: u64,
+    size: Option<u64>,
+) -> io::Result<Result<Vec<u8>, Vec<u8>>> {
+    let magic = mcap::MAGIC.len() as u64;
+    let mut bytes = Vec::new();
+    reader.by_ref().take(magic).read_to_end(&mut bytes)?;
+    if bytes != mcap::MAGIC {
+        return Ok(Err(bytes));
+    }
+    if let Some(size) = size {
+        bytes.reserve_exact(usize::try_from(size.min(limit)).unwrap_or(0));
+    }
+    reader
+        .take((limit + 1).saturating_sub(magic))
+        .read_to_end(&mut bytes)?;
+    if bytes.len() as u64 > limit {
+        return Err(io::Error::new(
+            io::ErrorKind::FileTooLarge,
+            format!(
+                "more than {} MiB from a non-seekable input (pipe): save it to a file and check that",
+                limit >> 20
+            ),
+        ));
+    }
+    Ok(Ok(bytes))
+}
+
+/// Reads the MCAP file at `path` into memory, for a reader that needs the whole file (the
+/// Python `read_mcap`), bounded before anything large is allocated: a directory is refused; a
+/// regular file larger than `max_bytes` (see [`MAX_IN_MEMORY_BYTES`]) is refused from its size;
+/// the first 8 bytes must be the MCAP magic, read and checked before the rest (`/dev/zero`, a
+/// sparse file of zeros or any other non-MCAP file is refused at once); a pipe or device is
+/// read to at most `max_bytes`.
+///
+/// # Errors
+/// [`RecordError::Io`] naming the path, on one line: the file cannot be opened or read, is a
+/// directory, is larger than `max_bytes` ([`io::ErrorKind::FileTooLarge`]) or does not start
+/// with the MCAP magic ([`io::ErrorKind::InvalidData`]).
+pub fn read_mcap_bytes(path: &Path, max_bytes: u64) -> RecordResult<Vec<u8>> {
+    let fail = |source| RecordError::Io {
+        what: "cannot read MCAP file",
+        path: path.to_owned(),
+        source,
+    };
+    let file = File::open(path).map_err(fail)?;
+    let meta = file.metadata().map_err(fail)?;
+    if meta.is_dir() {
+        return Err(fail(io::Error::new(
+            io::ErrorKind::IsADirectory,
+            "it is a directory",
+        )));
+    }
+    if meta.is_file() && meta.len() > max_bytes {
+        return Err(fail(io::Error::new(
+            io::ErrorKind::FileTooLarge,
+            format!(
+                "{} bytes, more than the {} MiB read into memory at most",
+                meta.len(),
+                max_bytes >> 20
+            ),
+        )));
+    }
+    let not_mcap = |head: &[u8]| {
+        fail(io::Error::new(
+            io::ErrorKind::InvalidData,
+            format!(
+                "not an MCAP file: it starts with {} instead of the MCAP magic {}",
+                hex(head),
+                hex(mcap::MAGIC)
+            ),
+        ))
+    };
+    match read_magic_first(file, max_bytes, meta.is_file().then_some(meta.len())) {
+        Ok(Ok(bytes)) => Ok(bytes),
+        Ok(Err(head)) => Err(not_mcap(&head)),
+        Err(e) if e.kind() == io::ErrorKind::FileTooLarge => Err(fail(io::Error::new(
+            io::ErrorKind::FileTooLarge,
+            format!(
+                "more than the {} MiB read into memory at most",
+                max_bytes >> 20
+            ),
+        ))),
+        Err(e) => Err(fail(e)),
+    }
+}
+
+/// `bytes` in hex, for messages (`89 4d 43 …`; "no bytes" when empty).
+fn hex(bytes: &[u8]) -> String {
+    if bytes.is_empty() {
+        return "no bytes (an empty file)".into();
+    }
+    bytes
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect::<Vec<_>>()
+        .join(" ")
 }
 
 /// Input is fed to the reader in pieces of at most this many bytes, so that a record claiming
@@ -1592,6 +1697,25 @@ fn crc32(data: &[u8]) -> u32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn streams_are_read_magic_first_and_within_the_limit() {
+        // Endless data after a valid magic: read to the limit (and one byte), then refused.
+        let endless = mcap::MAGIC.chain(io::repeat(7));
+        let e = read_magic_first(endless, 1 << 20, None).unwrap_err();
+        assert_eq!(e.kind(), io::ErrorKind::FileTooLarge);
+        assert!(e.to_string().starts_with("more than 1 MiB"), "{e}");
+        // Within it: the whole data, reserved at once from the size when known.
+        let data = [mcap::MAGIC, b"rest"].concat();
+        let got = read_magic_first(&data[..], 12, Some(12)).unwrap().unwrap();
+        assert_eq!((got.len(), got.capacity() >= 12), (12, true));
+        assert!(read_magic_first(&data[..], 11, None).is_err());
+        // Not MCAP: the first 8 bytes, nothing more.
+        let head = read_magic_first(io::repeat(0), 1 << 30, None)
+            .unwrap()
+            .unwrap_err();
+        assert_eq!(head, [0; 8]);
+    }
 
     #[test]
     fn crc32_matches_zlib() {

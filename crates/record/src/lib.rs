@@ -87,8 +87,8 @@ pub use cdr::{
     decode_message, schema_text, text_matches_layout,
 };
 pub use check::{
-    AttachmentInfo, CHECKS, ChannelSummary, FileCheck, FrameEdge, HeaderInfo, MetadataInfo,
-    TimeRange, check_bytes, check_file, check_reader,
+    AttachmentInfo, CHECKS, ChannelSummary, FileCheck, FrameEdge, HeaderInfo, MAX_IN_MEMORY_BYTES,
+    MetadataInfo, TimeRange, check_bytes, check_file, check_reader, read_mcap_bytes,
 };
 pub use encoder::{MessageEncoder, Topic};
 pub use error::{RecordError, RecordResult};

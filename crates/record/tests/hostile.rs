@@ -323,3 +323,141 @@ fn limits_are_stated() {
     assert_eq!(FileCheck::MAX_RECORDS, 1 << 27);
     assert_eq!(FileCheck::MAX_STREAM_BYTES, 1 << 30);
 }
+
+/// A reader that counts the bytes it hands out.
+struct Counted<R> {
+    inner: R,
+    read: u64,
+}
+
+impl<R: std::io::Read> std::io::Read for Counted<R> {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        let n = self.inner.read(buf)?;
+        self.read += n as u64;
+        Ok(n)
+    }
+}
+
+#[test]
+fn a_stream_that_is_not_mcap_is_refused_from_its_first_bytes() {
+    // `inspect /dev/urandom` or `/dev/zero` (devices, read as streams): endless data that is
+    // not MCAP. The magic is checked after 8 bytes, nothing more is read.
+    for byte in [0x00, 0x5a, 0x89] {
+        let mut endless = Counted {
+            inner: std::io::repeat(byte),
+            read: 0,
+        };
+        let c = FileCheck::check_stream(&mut endless).unwrap();
+        assert_eq!(endless.read, 8, "{byte:#x}");
+        assert_eq!(c.size_bytes, 8);
+        assert!(has_error(&c, "Bad magic"), "{byte:#x}: {:?}", c.errors);
+    }
+    // Shorter than the magic, or empty: the same findings as the file.
+    for data in [&b""[..], b"\x89MC", b"hello world, not MCAP"] {
+        let c = FileCheck::check_stream(data).unwrap();
+        let f = check_bytes(&data[..data.len().min(8)]);
+        assert!(!c.is_ok());
+        assert_eq!(c.errors, f.errors, "{data:?}");
+    }
+    // A real recording through a stream still reads whole.
+    let bytes = small_file();
+    let mut stream = Counted {
+        inner: &bytes[..],
+        read: 0,
+    };
+    let c = FileCheck::check_stream(&mut stream).unwrap();
+    assert!(c.is_ok(), "{:?}", c.errors);
+    assert_eq!(stream.read, bytes.len() as u64);
+    if std::path::Path::new("/dev/urandom").exists() {
+        let t = Instant::now();
+        let c = check_file(std::path::Path::new("/dev/urandom")).unwrap();
+        assert!(has_error(&c, "Bad magic"), "{:?}", c.errors);
+        assert_eq!(c.size_bytes, 8);
+        // Not a timing assertion on the work (8 bytes are read): a generous sanity bound.
+        assert!(t.elapsed() < Duration::from_secs(10));
+    }
+}
+
+#[test]
+fn files_read_into_memory_are_bounded_and_must_be_mcap() {
+    use ridesim_record::{MAX_IN_MEMORY_BYTES, read_mcap_bytes};
+    assert_eq!(MAX_IN_MEMORY_BYTES, 4 << 30);
+    let dir = scratch("hostile_read_into_memory");
+    let bytes = small_file();
+    let good = dir.join("good.mcap");
+    std::fs::write(&good, &bytes).unwrap();
+    assert_eq!(read_mcap_bytes(&good, MAX_IN_MEMORY_BYTES).unwrap(), bytes);
+    let err = |path: &std::path::Path, max: u64| {
+        let e = read_mcap_bytes(path, max).unwrap_err().to_string();
+        assert!(
+            e.starts_with(&format!("cannot read MCAP file {}: ", path.display())),
+            "{e}"
+        );
+        assert!(!e.contains('\n'), "{e}");
+        e
+    };
+    // Larger than the limit: refused from its size.
+    let e = err(&good, 100);
+    assert!(
+        e.ends_with(&format!(
+            "{} bytes, more than the 0 MiB read into memory at most",
+            bytes.len()
+        )),
+        "{e}"
+    );
+    // A sparse file of zeros within the limit (the magic is checked first: nothing allocated
+    // for the rest), and one past it (refused from its size).
+    for (name, size) in [("sparse_3g.mcap", 3u64 << 30), ("sparse_5g.mcap", 5 << 30)] {
+        let path = dir.join(name);
+        std::fs::File::create(&path).unwrap().set_len(size).unwrap();
+        let e = err(&path, MAX_IN_MEMORY_BYTES);
+        if size <= MAX_IN_MEMORY_BYTES {
+            assert!(
+                e.ends_with("not an MCAP file: it starts with 00 00 00 00 00 00 00 00 instead of the MCAP magic 89 4d 43 41 50 30 0d 0a"),
+                "{e}"
+            );
+        } else {
+            assert!(
+                e.contains("more than the 4096 MiB read into memory at most"),
+                "{e}"
+            );
+        }
+    }
+    let empty = dir.join("empty.mcap");
+    std::fs::write(&empty, b"").unwrap();
+    assert!(err(&empty, MAX_IN_MEMORY_BYTES).contains("it starts with no bytes (an empty file)"));
+    assert!(err(&dir, MAX_IN_MEMORY_BYTES).ends_with("it is a directory"));
+    assert!(err(&dir.join("missing.mcap"), MAX_IN_MEMORY_BYTES).contains("No such file"));
+    // Devices: endless zeros are refused from their first 8 bytes.
+    if std::path::Path::new("/dev/zero").exists() {
+        let e = err(std::path::Path::new("/dev/zero"), MAX_IN_MEMORY_BYTES);
+        assert!(e.contains("not an MCAP file: it starts with 00 00"), "{e}");
+    }
+    // A named pipe: read whole, within the limit.
+    let fifo = dir.join("pipe.mcap");
+    let made = std::process::Command::new("mkfifo").arg(&fifo).status();
+    if made.is_ok_and(|s| s.success()) {
+        for (max, ok) in [(MAX_IN_MEMORY_BYTES, true), (bytes.len() as u64 - 1, false)] {
+            let writer = {
+                let (fifo, bytes) = (fifo.clone(), bytes.clone());
+                // The reader may stop early (the limit): a broken pipe is fine.
+                std::thread::spawn(move || {
+                    let _ = std::fs::OpenOptions::new()
+                        .write(true)
+                        .open(&fifo)
+                        .and_then(|mut f| f.write_all(&bytes));
+                })
+            };
+            let got = read_mcap_bytes(&fifo, max);
+            writer.join().unwrap();
+            match got {
+                Ok(b) => assert!(ok && b == bytes),
+                Err(e) => assert!(
+                    !ok && e.to_string().contains("read into memory at most"),
+                    "{e}"
+                ),
+            }
+        }
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

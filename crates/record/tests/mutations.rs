@@ -171,3 +171,22 @@ fn mutated_files_never_panic_nor_allocate_absurdly() {
         "only {found} of {mutations} mutations found"
     );
 }
+
+#[test]
+fn a_sparse_file_of_zeros_is_refused_without_allocating_its_size() {
+    // 3 GiB of zeros (sparse: no disk used) within the in-memory limit: refused from its first
+    // 8 bytes. Reading it whole would fail the 1 GiB cap of this test's allocator.
+    let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("mutations_sparse");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("zeros.mcap");
+    std::fs::File::create(&path)
+        .unwrap()
+        .set_len(3 << 30)
+        .unwrap();
+    let before = ALLOC.allocated();
+    let e = read_mcap_bytes(&path, MAX_IN_MEMORY_BYTES).unwrap_err();
+    assert!(e.to_string().contains("not an MCAP file"), "{e}");
+    assert!(ALLOC.allocated() <= before + (1 << 20));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
