@@ -390,6 +390,38 @@ fn envelope_and_modes_refuse_bad_input_in_one_line() {
         a.extend_from_slice(args);
         refused(&dir, 2, &a, needles);
     }
+    // Issue 27: the transfer-function grid is bounded before it is allocated (10^12 points
+    // once aborted asking for 8 TB), and every bound names its flag.
+    let frf: [(&[&str], &[&str]); 6] = [
+        (
+            &["--frf-points", "1000000000000"],
+            &["--frf-points must be in [2, 10000]", "got 1000000000000"],
+        ),
+        (&["--frf-points", "10001"], &["--frf-points", "got 10001"]),
+        (&["--frf-points", "1"], &["--frf-points", "got 1"]),
+        (
+            &["--frf-min-hz", "0"],
+            &["--frf-min-hz must be > 0 Hz", "got 0 Hz"],
+        ),
+        (
+            &["--frf-max-hz", "inf"],
+            &["--frf-max-hz must be finite", "got inf Hz"],
+        ),
+        (
+            &["--frf-min-hz", "5", "--frf-max-hz", "1"],
+            &["--frf-max-hz must be finite and above", "5 Hz", "got 1 Hz"],
+        ),
+    ];
+    for (args, needles) in frf {
+        let mut a = vec!["modes", "--frf", "{d}/frf.csv"];
+        a.extend_from_slice(args);
+        let start = std::time::Instant::now();
+        refused(&dir, 2, &a, needles);
+        assert!(
+            start.elapsed() < std::time::Duration::from_secs(20),
+            "{a:?}"
+        );
+    }
 }
 
 #[test]

@@ -222,11 +222,17 @@ pub fn run(args: ModesArgs) -> Result<()> {
         }
     }
     let f_hz = match &args.frf {
-        Some(_) => Some(ridesim_sim::spectra::log_grid(
-            args.frf_min_hz,
-            args.frf_max_hz,
-            args.frf_points,
-        )?),
+        Some(_) => Some(
+            ridesim_sim::spectra::log_grid(args.frf_min_hz, args.frf_max_hz, args.frf_points)
+                .map_err(|e| {
+                    // The library names the Python arguments; the flags are `--frf-…`.
+                    e.with_option_names(&[
+                        ("f_min_hz", "frf_min_hz"),
+                        ("f_max_hz", "frf_max_hz"),
+                        ("points", "frf_points"),
+                    ])
+                })?,
+        ),
         None => None,
     };
     let cases = select_cases(

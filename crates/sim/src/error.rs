@@ -64,6 +64,27 @@ impl SimError {
         }
     }
 
+    /// The error with the option names of a library call spelled as its caller spells them (a
+    /// command-line flag's name, a Python argument): each `(from, to)` renames an
+    /// [`SimError::Invalid`]'s option and every whole-word `from` in its message. Other errors
+    /// are returned as they are.
+    pub fn with_option_names(self, names: &[(&str, &str)]) -> Self {
+        let SimError::Invalid {
+            mut option,
+            mut message,
+        } = self
+        else {
+            return self;
+        };
+        for &(from, to) in names {
+            if option == from {
+                option = to.to_string();
+            }
+            message = replace_word(&message, from, to);
+        }
+        SimError::Invalid { option, message }
+    }
+
     /// An [`SimError::Io`] that names what was being done.
     pub fn io(what: impl Into<String>, source: std::io::Error) -> Self {
         SimError::Io {
@@ -71,6 +92,23 @@ impl SimError {
             source,
         }
     }
+}
+
+/// `text` with every `word` that is not part of a longer name (letters, digits, `_`) replaced
+/// by `with`.
+fn replace_word(text: &str, word: &str, with: &str) -> String {
+    let name = |c: Option<char>| c.is_some_and(|c| c.is_alphanumeric() || c == '_');
+    let mut out = String::with_capacity(text.len());
+    let mut rest = text;
+    while let Some(at) = rest.find(word) {
+        let (before, after) = (&rest[..at], &rest[at + word.len()..]);
+        out.push_str(before);
+        let whole = !name(out.chars().next_back()) && !name(after.chars().next());
+        out.push_str(if whole { with } else { word });
+        rest = after;
+    }
+    out.push_str(rest);
+    out
 }
 
 /// `value` if it is finite and > 0, else [`SimError::Invalid`] naming `option` and `unit`.
@@ -83,5 +121,25 @@ pub(crate) fn positive(option: &str, value: f64, unit: &str) -> SimResult<f64> {
             option,
             format!("must be > 0{sp}{unit}, got {value}{sp}{unit}"),
         ))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn option_names_are_renamed_as_whole_words() {
+        let e = SimError::invalid("points", "must be in [2, 9] (points of f_min_hz), got 1")
+            .with_option_names(&[("points", "frf_points"), ("f_min_hz", "frf_min_hz")]);
+        assert_eq!(
+            e.to_string(),
+            "frf_points must be in [2, 9] (frf_points of frf_min_hz), got 1"
+        );
+        let e = SimError::invalid("x_points", "a_points, points_b")
+            .with_option_names(&[("points", "n")]);
+        assert_eq!(e.to_string(), "x_points a_points, points_b");
+        let e = SimError::Inconsistent("points".into()).with_option_names(&[("points", "n")]);
+        assert_eq!(e.to_string(), "points");
     }
 }

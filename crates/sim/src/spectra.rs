@@ -6,6 +6,7 @@
 
 use crate::drive::Drive;
 use crate::error::{SimError, SimResult};
+use crate::output::fmt_value;
 use ridesim_model::{Dof, Model, Wheel};
 use ridesim_road::welch_signal;
 use ridesim_solver::{Flow, Observer, ObserverError, StepSample, WkFilter};
@@ -126,20 +127,42 @@ pub fn drive_psd(
     Ok(cols)
 }
 
-/// `points` frequencies log-spaced from `f_min_hz` to `f_max_hz`.
+/// Most frequencies of a transfer-function grid ([`log_grid`]): 10 000, 25 times the default
+/// 400 (1600 per decade over 0.1–50 Hz). Each costs one solve of the model per case and about
+/// 1.1 kB per case (57 columns in memory and as CSV text): `ridesim modes --frf` for the 12
+/// scenarios at the limit writes 128 MB of CSV in about 4 s (137 MB resident).
+pub const MAX_FRF_POINTS: usize = 10_000;
+
+/// `points` frequencies log-spaced from `f_min_hz` to `f_max_hz` (the grid of
+/// [`frf_columns`]).
 ///
 /// # Errors
-/// Bounds that are not 0 < f_min < f_max, finite, or fewer than 2 points.
+/// [`SimError::Invalid`] naming `f_min_hz`, `f_max_hz` or `points` (the names of the Python
+/// call; the command line renames them to its flags with [`SimError::with_option_names`]):
+/// bounds that are not 0 < f_min < f_max, finite; fewer than 2 or more than
+/// [`MAX_FRF_POINTS`] points, refused before anything is allocated.
 pub fn log_grid(f_min_hz: f64, f_max_hz: f64, points: usize) -> SimResult<Vec<f64>> {
-    if !(f_min_hz.is_finite() && f_max_hz.is_finite() && f_min_hz > 0.0 && f_max_hz > f_min_hz) {
-        return Err(SimError::Inconsistent(format!(
-            "frf_min_hz must be > 0 Hz and below frf_max_hz, got frf_min_hz = {f_min_hz} Hz, frf_max_hz = {f_max_hz} Hz"
-        )));
+    if !(f_min_hz.is_finite() && f_min_hz > 0.0) {
+        return Err(SimError::invalid(
+            "f_min_hz",
+            format!("must be > 0 Hz and finite, got {} Hz", fmt_value(f_min_hz)),
+        ));
     }
-    if points < 2 {
-        return Err(SimError::Inconsistent(format!(
-            "frf_points must be >= 2, got {points}"
-        )));
+    if !(f_max_hz.is_finite() && f_max_hz > f_min_hz) {
+        return Err(SimError::invalid(
+            "f_max_hz",
+            format!(
+                "must be finite and above f_min_hz = {} Hz, got {} Hz",
+                fmt_value(f_min_hz),
+                fmt_value(f_max_hz)
+            ),
+        ));
+    }
+    if !(2..=MAX_FRF_POINTS).contains(&points) {
+        return Err(SimError::invalid(
+            "points",
+            format!("must be in [2, {MAX_FRF_POINTS}] (log-spaced frequencies), got {points}"),
+        ));
     }
     let r = (f_max_hz / f_min_hz).ln();
     Ok((0..points)
@@ -240,6 +263,79 @@ mod tests {
     use crate::{Case, DriveLength, DriveSettings, RoadSource};
     use ridesim_road::Iso8608Class;
     use ridesim_solver::Contact;
+
+    #[test]
+    fn the_frequency_grid_is_bounded_before_it_is_allocated() {
+        let g = log_grid(0.1, 10.0, 3).unwrap();
+        assert!(
+            (g[1] - 1.0).abs() < 1e-12 && (g[2] - 10.0).abs() < 1e-12,
+            "{g:?}"
+        );
+        assert_eq!(
+            log_grid(0.1, 50.0, MAX_FRF_POINTS).unwrap().len(),
+            MAX_FRF_POINTS
+        );
+        // 10^12 points would ask for 8 TB: refused at once, naming the Python argument.
+        for (f_min, f_max, points, message) in [
+            (
+                0.1,
+                50.0,
+                1_000_000_000_000,
+                "points must be in [2, 10000] (log-spaced frequencies), got 1000000000000",
+            ),
+            (
+                0.1,
+                50.0,
+                MAX_FRF_POINTS + 1,
+                "points must be in [2, 10000]",
+            ),
+            (
+                0.1,
+                50.0,
+                usize::MAX,
+                "points must be in [2, 10000] (log-spaced frequencies), got 18446744073709551615",
+            ),
+            (0.1, 50.0, 1, "points must be in [2, 10000]"),
+            (
+                0.0,
+                50.0,
+                400,
+                "f_min_hz must be > 0 Hz and finite, got 0 Hz",
+            ),
+            (
+                f64::NAN,
+                50.0,
+                400,
+                "f_min_hz must be > 0 Hz and finite, got NaN Hz",
+            ),
+            (
+                5.0,
+                1.0,
+                400,
+                "f_max_hz must be finite and above f_min_hz = 5 Hz, got 1 Hz",
+            ),
+            (
+                0.1,
+                f64::INFINITY,
+                400,
+                "f_max_hz must be finite and above f_min_hz = 0.1 Hz, got inf Hz",
+            ),
+            (1e-300, 1e308, 1, "points must be"),
+        ] {
+            let e = log_grid(f_min, f_max, points).unwrap_err();
+            assert!(matches!(e, SimError::Invalid { .. }), "{e:?}");
+            assert!(e.to_string().starts_with(message), "{e}");
+        }
+        // The command line names its flags.
+        let e = log_grid(0.1, 50.0, 1 << 40)
+            .unwrap_err()
+            .with_option_names(&[("points", "frf_points")]);
+        assert!(
+            e.to_string()
+                .starts_with("frf_points must be in [2, 10000]"),
+            "{e}"
+        );
+    }
 
     fn col<'a>(cols: &'a [(String, Vec<f64>)], name: &str) -> &'a [f64] {
         &cols.iter().find(|c| c.0 == name).unwrap().1
