@@ -115,6 +115,20 @@ fn hostile_files() -> PathBuf {
         &(0..=255u8).rev().cycle().take(5000).collect::<Vec<u8>>(),
     );
     w("empty.crg", b"");
+    // Issue 27: binary data one byte short (the cut falls in the last block's NaN padding),
+    // a reference line that ends before it starts (text and binary).
+    w("binary_short1.crg", &binary[..binary.len() - 1]);
+    w(
+        "binary_short1_in_records.crg",
+        &binary[..binary.len() - 80 - 1],
+    );
+    let start_600 = |crg: &[u8]| set(crg, "REFERENCE_LINE_START_U", "600");
+    w("text_end_before_start.crg", &start_600(&text));
+    w("binary_end_before_start.crg", &start_600(&binary));
+    // A lone-CR CSV with a bad value on its last line (line 10003: header, 10001 rows).
+    let mut cr = p.to_csv().replace('\n', "\r");
+    cr.push_str("600,x,0\r");
+    w("cr_bad_last_line.csv", cr.as_bytes());
     // Road specs.
     w("gd_1e308.json", br#"{"gd_n0_m3": 1e308}"#);
     w("dx_tiny.json", br#"{"class": "C", "dx_m": 1e-300}"#);
@@ -131,6 +145,27 @@ fn hostile_files() -> PathBuf {
     );
     w("empty.json", b"");
     w("junk.json", &[0xff, 0xfe, 0x00, 0x7b]);
+    // 100 overlapping 5 cm potholes: a 5 m hole; two 0.6 m steps up: 1.2 m.
+    let potholes: Vec<String> = (0..100)
+        .map(|i| {
+            format!(
+                r#"{{"type": "pothole", "at_m": {}, "depth_m": 0.05, "length_m": 0.5}}"#,
+                10.0 + 0.001 * i as f64
+            )
+        })
+        .collect();
+    w(
+        "potholes_100.json",
+        format!(
+            r#"{{"class": "smooth", "length_m": 100, "events": [{}]}}"#,
+            potholes.join(", ")
+        )
+        .as_bytes(),
+    );
+    w(
+        "steps_1_2.json",
+        br#"{"class": "C", "length_m": 100, "events": [{"type": "step", "at_m": 5, "height_m": 0.6}, {"type": "step", "at_m": 50, "height_m": 0.6, "tracks": "left"}]}"#,
+    );
     dir
 }
 
@@ -203,6 +238,16 @@ fn hostile_road_files_and_flags_fail_cleanly() {
             vec!["enveloping_length_m", "<= 10 m", "1e308 m"],
         ),
         ("--track-m", "NaN", vec!["track_m", "NaN"]),
+        (
+            "--track-m",
+            "1e308",
+            vec!["track_m", "[0.1, 10] m", "1e308 m"],
+        ),
+        (
+            "--track-m",
+            "0.01",
+            vec!["track_m", "[0.1, 10] m", "0.01 m"],
+        ),
         ("--seed", "1e308", vec!["--seed", "`1e308`"]),
         ("--class", "\u{1b}[2J", vec!["road class `\\u{1b}[2J`"]),
     ] {
@@ -229,6 +274,24 @@ fn hostile_road_files_and_flags_fail_cleanly() {
         ("junk.json", vec!["junk.json"]),
         ("missing.json", vec!["missing.json"]),
         ("good.csv", vec!["good.csv", "is a profile"]),
+        (
+            "potholes_100.json",
+            vec![
+                "potholes_100.json",
+                "events summed on the left track at s = 10.",
+                "100 events overlap there",
+                "within ±1 m",
+                "got -5 m",
+            ],
+        ),
+        (
+            "steps_1_2.json",
+            vec![
+                "steps_1_2.json",
+                "on the left track at s = 50.05 m",
+                "got 1.2 m",
+            ],
+        ),
     ] {
         cases.push((
             args(&["road", "generate", "--road", &f(name), "--out", &out_crg]),
@@ -299,6 +362,38 @@ fn hostile_road_files_and_flags_fail_cleanly() {
         ("junk.crg", vec!["junk.crg", "OpenCRG"]),
         ("empty.crg", vec!["empty.crg", "OpenCRG"]),
         ("folder.crg", vec!["folder.crg"]),
+        (
+            "binary_short1.crg",
+            vec![
+                "binary_short1.crg",
+                "binary data is cut short: 80079 bytes, not a whole number of 80-byte blocks",
+            ],
+        ),
+        (
+            "binary_short1_in_records.crg",
+            vec![
+                "binary_short1_in_records.crg",
+                "data ends after 9999 of 10001",
+            ],
+        ),
+        (
+            "text_end_before_start.crg",
+            vec![
+                "text_end_before_start.crg",
+                "REFERENCE_LINE_END_U = 500 m is before REFERENCE_LINE_START_U = 600 m",
+            ],
+        ),
+        (
+            "binary_end_before_start.crg",
+            vec![
+                "binary_end_before_start.crg",
+                "is before REFERENCE_LINE_START_U",
+            ],
+        ),
+        (
+            "cr_bad_last_line.csv",
+            vec!["cr_bad_last_line.csv", "line 10003", "left_m", "`x`"],
+        ),
     ];
     std::fs::create_dir(dir.join("folder.crg")).unwrap();
     for (name, needles) in &profiles {
@@ -351,6 +446,25 @@ fn hostile_road_files_and_flags_fail_cleanly() {
         args(&["drive", "--road", &f("good.csv"), "--dx-m", "1e-300"]),
         vec!["good.csv", "do not apply"],
     ));
+    // `road analyze --track-m` (the reference coherence once printed NaN with exit 0, and picks
+    // an OpenCRG file's wheel paths).
+    for (file, value) in [
+        ("good.csv", "1e308"),
+        ("good.csv", "inf"),
+        ("good.crg", "1e308"),
+        ("good.csv", "-1.5"),
+    ] {
+        cases.push((
+            args(&["road", "analyze", &f(file), "--track-m", value]),
+            vec!["track_m must be in [0.1, 10] m", " m"],
+        ));
+    }
+    for name in ["potholes_100.json", "steps_1_2.json"] {
+        cases.push((
+            args(&["drive", "--road", &f(name), "--summary-json", &summary]),
+            vec![name, "events summed on the left track"],
+        ));
+    }
     assert!(cases.len() >= 30, "{}", cases.len());
     // Every case runs; the failures are reported together.
     let mut failed = Vec::new();
@@ -462,4 +576,32 @@ fn an_output_is_never_one_of_the_inputs() {
         &["is the input", "spec.json"],
     );
     assert_eq!(before, snapshot(&dir), "nothing changed");
+}
+
+#[test]
+fn lone_cr_line_endings_read_like_lf() {
+    // `tr '\n' '\r' < g.csv > cr.csv; ridesim road analyze cr.csv` (classic Mac OS endings):
+    // the same analysis as the LF file, and CRLF too; a comment line works in all three.
+    let dir = scratch("hostile_road_cr");
+    let spec = RoadSpec {
+        length_m: 1000.0,
+        seed: 5,
+        ..RoadSpec::class_preset(Iso8608Class::C)
+    };
+    let csv = format!("# a comment\n{}", generate(&spec, 1.535).unwrap().to_csv());
+    let mut reports = Vec::new();
+    for (name, text) in [
+        ("lf.csv", csv.clone()),
+        ("cr.csv", csv.replace('\n', "\r")),
+        ("crlf.csv", csv.replace('\n', "\r\n")),
+    ] {
+        let path = dir.join(name);
+        std::fs::write(&path, &text).unwrap();
+        let run = ridesim(&["road", "analyze", &s(&path), "--format", "json"]);
+        assert_eq!(run.code, 0, "{name}: {}", run.stderr);
+        reports.push(run.stdout);
+    }
+    assert!(reports[0].contains("\"samples\": 20001"), "{}", reports[0]);
+    assert_eq!(reports[0], reports[1], "CR");
+    assert_eq!(reports[0], reports[2], "CRLF");
 }

@@ -147,11 +147,9 @@ pub fn run(args: RoadArgs) -> Result<()> {
 }
 
 fn track_or_default(track_m: Option<f64>) -> Result<f64> {
-    let b = track_m.unwrap_or_else(default_track_m);
-    if !(b.is_finite() && b > 0.0) {
-        bail!("track_m must be > 0 m, got {b} m");
-    }
-    Ok(b)
+    Ok(ridesim_road::check_track_m(
+        track_m.unwrap_or_else(default_track_m),
+    )?)
 }
 
 fn format_of(path: &Path, format: Option<ProfileFormat>) -> Result<ProfileFormat> {
