@@ -543,7 +543,8 @@ fn list_files(dir: &Path, prefix: &str, out: &mut Vec<String>) -> SimResult<()> 
 /// A path that is not a folder (naming what it is); a folder without the marker, or with an
 /// entry the marker does not list (naming the entry); a report without `replace`; with
 /// `replace`, an entry that could not be removed (a read-only or immutable folder, an
-/// immutable or append-only file: [`check_removable`]), found before anything is moved.
+/// immutable or append-only file: every folder is probed and every file linked), found before
+/// anything is moved.
 pub fn check_replaceable(target: &Path, replace: bool) -> SimResult<()> {
     let Ok(meta) = fs::symlink_metadata(target) else {
         return Ok(());

@@ -723,9 +723,9 @@ fn envelope_md(e: &Envelope, headline: &str) -> String {
 const MD_SPECIAL: &[char] = &['\\', '`', '*', '_', '[', ']', '<', '>', '&', '|', '~'];
 
 /// A user-given text (a name, a file name, a description) as Markdown text that renders as
-/// exactly that text: every [`MD_SPECIAL`] character backslash-escaped (CommonMark lets any
-/// ASCII punctuation be escaped, so `<script>` stays text in every viewer, tables included),
-/// line breaks as spaces, other control characters as `\u{..}`.
+/// exactly that text: every markup character (`` \ ` * _ [ ] < > & | ~ ``) backslash-escaped
+/// (CommonMark lets any ASCII punctuation be escaped, so `<script>` stays text in every
+/// viewer, tables included), line breaks as spaces, other control characters as `\u{..}`.
 pub fn md_cell(text: &str) -> String {
     let mut out = String::with_capacity(text.len() + 8);
     for c in text.chars() {
