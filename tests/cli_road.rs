@@ -203,7 +203,7 @@ fn bad_input_is_one_line_exit_2() {
         ),
         (
             vec!["--class", "C", "--track-m", "0"],
-            vec!["track_m must be in [0.1, 10] m", "got 0 m"],
+            vec!["--track-m must be in [0.1, 10] m", "got 0 m"],
         ),
     ];
     for (extra, needles) in cases {

@@ -262,10 +262,8 @@ fn an_old_report_that_cannot_be_removed_is_refused_before_anything_moves() {
         .arg(&locked)
         .status()
         .is_ok_and(|s| s.success());
-    let readonly = out.join("mcap");
     if !immutable {
         use std::os::unix::fs::PermissionsExt;
-        std::fs::create_dir_all(&readonly).ok();
         std::fs::set_permissions(&out, std::fs::Permissions::from_mode(0o555)).unwrap();
     }
     let run = ridesim(&args);
@@ -278,7 +276,9 @@ fn an_old_report_that_cannot_be_removed_is_refused_before_anything_moves() {
     if !immutable && run.code == 0 {
         // Neither an immutable file nor a folder closed to us (root without chattr): nothing
         // here can be made unremovable.
-        eprintln!("skipped: this file system has no immutable files and we are root");
+        println!(
+            "SKIPPED an_old_report_that_cannot_be_removed: no immutable files here (chattr failed) and root ignores a read-only folder"
+        );
         return;
     }
     one_line(

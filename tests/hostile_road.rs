@@ -237,16 +237,16 @@ fn hostile_road_files_and_flags_fail_cleanly() {
             "1e308",
             vec!["enveloping_length_m", "<= 10 m", "1e308 m"],
         ),
-        ("--track-m", "NaN", vec!["track_m", "NaN"]),
+        ("--track-m", "NaN", vec!["--track-m", "NaN"]),
         (
             "--track-m",
             "1e308",
-            vec!["track_m", "[0.1, 10] m", "1e308 m"],
+            vec!["--track-m", "[0.1, 10] m", "1e308 m"],
         ),
         (
             "--track-m",
             "0.01",
-            vec!["track_m", "[0.1, 10] m", "0.01 m"],
+            vec!["--track-m", "[0.1, 10] m", "0.01 m"],
         ),
         ("--seed", "1e308", vec!["--seed", "`1e308`"]),
         ("--class", "\u{1b}[2J", vec!["road class `\\u{1b}[2J`"]),
@@ -456,7 +456,7 @@ fn hostile_road_files_and_flags_fail_cleanly() {
     ] {
         cases.push((
             args(&["road", "analyze", &f(file), "--track-m", value]),
-            vec!["track_m must be in [0.1, 10] m", " m"],
+            vec!["--track-m must be in [0.1, 10] m", " m"],
         ));
     }
     for name in ["potholes_100.json", "steps_1_2.json"] {

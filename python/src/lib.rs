@@ -480,6 +480,10 @@ fn drive<'py>(
         let expected = if spectral { drive.spectral() } else { None };
         let json = drive.summary_json(&outcome, expected.as_ref());
         if let Some(r) = recorder {
+            // Interrupted during the spectral solution: the recording is not installed either.
+            if cancel.is_cancelled() {
+                return Err(SimError::Cancelled);
+            }
             r.finish(&json)?;
         }
         let psd_columns = psd_collector

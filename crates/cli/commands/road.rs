@@ -146,10 +146,24 @@ pub fn run(args: RoadArgs) -> Result<()> {
     }
 }
 
+/// `--track-m` (or the paper vehicle's mean track), checked; the error names the flag.
 fn track_or_default(track_m: Option<f64>) -> Result<f64> {
-    Ok(ridesim_road::check_track_m(
-        track_m.unwrap_or_else(default_track_m),
-    )?)
+    use ridesim_road::RoadError;
+    ridesim_road::check_track_m(track_m.unwrap_or_else(default_track_m)).map_err(|e| match e {
+        RoadError::InvalidParameter {
+            value,
+            unit,
+            requirement,
+            ..
+        } => RoadError::InvalidParameter {
+            field: "--track-m".into(),
+            value,
+            unit,
+            requirement,
+        }
+        .into(),
+        e => e.into(),
+    })
 }
 
 fn format_of(path: &Path, format: Option<ProfileFormat>) -> Result<ProfileFormat> {

@@ -499,6 +499,9 @@ fn unexpected_entry(dir: &Path, prefix: &str, files: &[String]) -> SimResult<Opt
         if prefix.is_empty() && name == REPORT_MARKER {
             continue;
         }
+        if name.starts_with(PROBE_PREFIX) {
+            continue; // a removability probe left by a killed run: removed with the report
+        }
         let rel = format!("{prefix}{name}");
         let t = e
             .file_type()
@@ -598,12 +601,24 @@ fn check_removable(target: &Path, dir: &Path) -> SimResult<()> {
             e,
         )
     };
-    let probe = dir.join(format!(".ridesim-probe-{}", std::process::id()));
-    OpenOptions::new()
-        .write(true)
-        .create_new(true)
-        .open(&probe)
-        .map_err(|e| refuse(dir, e))?;
+    let probe = dir.join(format!("{PROBE_PREFIX}{}", std::process::id()));
+    let link = dir.join(format!("{PROBE_PREFIX}{}-link", std::process::id()));
+    // Registered, so that a second signal removes it; a probe of a killed run is skipped by
+    // `unexpected_entry` and removed with the report.
+    let ((), _guard) = create_temporary(None, &probe, || {
+        remove_stale(&probe);
+        OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&probe)
+            .map(drop)
+            .map_err(|e| refuse(dir, e))
+    })?;
+    // Where a link between two files of ours fails, the file system has no hard links: the
+    // folder probe is then all that can be checked.
+    remove_stale(&link);
+    let links = fs::hard_link(&probe, &link).is_ok();
+    let _ = fs::remove_file(&link);
     fs::remove_file(&probe).map_err(|e| refuse(&probe, e))?;
     for e in sorted_entries(dir)? {
         let path = e.path();
@@ -612,13 +627,16 @@ fn check_removable(target: &Path, dir: &Path) -> SimResult<()> {
             .map_err(|err| SimError::io(format!("cannot read {}", path.display()), err))?;
         if t.is_dir() {
             check_removable(target, &path)?;
-        } else {
-            fs::hard_link(&path, &probe).map_err(|err| refuse(&path, err))?;
-            fs::remove_file(&probe).map_err(|err| refuse(&probe, err))?;
+        } else if links {
+            fs::hard_link(&path, &link).map_err(|err| refuse(&path, err))?;
+            fs::remove_file(&link).map_err(|err| refuse(&link, err))?;
         }
     }
     Ok(())
 }
+
+/// The name prefix of the probe files of [`check_removable`] and of the lock's link check.
+const PROBE_PREFIX: &str = ".ridesim-probe-";
 
 /// The owner recorded in a lock file: `PID START` (the process id and its start time, in clock
 /// ticks since boot as `/proc/PID/stat` gives it; `0` where there is no `/proc`).
@@ -659,9 +677,11 @@ impl LockOwner {
     /// known, started when the lock says (so a reused process id is not taken for the owner).
     /// Without `/proc` every owner is assumed alive.
     fn alive(self) -> bool {
-        if self.pid == std::process::id() || !Path::new("/proc/self").exists() {
+        if !Path::new("/proc/self").exists() {
             return true;
         }
+        // Our own id too is compared by start time: in a container every run may be PID 1,
+        // and a lock left by a killed earlier run must not look like ours.
         match process_start(self.pid) {
             None => false,
             Some(start) => self.start == 0 || start == self.start,
@@ -685,28 +705,65 @@ const UNREADABLE_LOCK_GRACE_S: u64 = 10;
 /// Creates the lock file `lock` holding `owner`, whole or not at all: the text is written to
 /// a temporary file beside it, then linked to `lock` (a link never replaces an existing file),
 /// so the lock is never seen empty and a failed write (a full disk) leaves no lock behind.
+///
+/// On a file system without hard links (vfat, some network and FUSE mounts) the lock is
+/// created exclusively in place and then written: a lock seen empty for that moment is taken
+/// for one being written ([`UNREADABLE_LOCK_GRACE_S`]), and a failed write removes it.
 fn create_lock_file(lock: &Path, owner: LockOwner) -> io::Result<()> {
+    let write_whole = |path: &Path| -> io::Result<()> {
+        let mut f = OpenOptions::new().write(true).create_new(true).open(path)?;
+        let written = f
+            .write_all(owner.text().as_bytes())
+            .and_then(|()| f.sync_all());
+        if written.is_err() {
+            let _ = fs::remove_file(path);
+        }
+        written
+    };
     let temp = temp_path_for(lock);
-    let written = (|| {
-        let mut f = OpenOptions::new()
-            .write(true)
-            .create_new(true)
-            .open(&temp)?;
-        f.write_all(owner.text().as_bytes())?;
-        f.sync_all()?;
-        fs::hard_link(&temp, lock)
-    })();
+    remove_stale(&temp);
+    let linked = write_whole(&temp).and_then(|()| fs::hard_link(&temp, lock));
     let _ = fs::remove_file(&temp);
-    written
+    match linked {
+        Err(e) if e.kind() != io::ErrorKind::AlreadyExists && links_unsupported(lock) => {
+            write_whole(lock)
+        }
+        r => r,
+    }
 }
 
-/// Why the lock file `lock` may be taken over, if it may: its owner is gone, or it names no
-/// owner and is older than [`UNREADABLE_LOCK_GRACE_S`].
-fn stale_lock(lock: &Path) -> Result<(), String> {
-    let text = fs::read_to_string(lock).unwrap_or_default();
+/// Whether the folder of `path` has no hard links (a link between two fresh files of ours
+/// fails there).
+fn links_unsupported(path: &Path) -> bool {
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let a = dir.join(format!("{PROBE_PREFIX}{}", std::process::id()));
+    let b = dir.join(format!("{PROBE_PREFIX}{}-link", std::process::id()));
+    remove_stale(&a);
+    remove_stale(&b);
+    if File::create(&a).is_err() {
+        return false;
+    }
+    let unsupported = fs::hard_link(&a, &b).is_err();
+    let _ = fs::remove_file(&b);
+    let _ = fs::remove_file(&a);
+    unsupported
+}
+
+/// Whether the lock file `lock` may be taken over, with the text it was judged by: its owner
+/// is gone (or it is gone itself), or it names no owner and is older than
+/// [`UNREADABLE_LOCK_GRACE_S`]; else who holds it.
+fn stale_lock(lock: &Path) -> Result<Option<String>, String> {
+    let text = match fs::read_to_string(lock) {
+        // Gone meanwhile (its run just ended): nothing to wait for.
+        Err(e) if e.kind() == io::ErrorKind::NotFound => return Ok(None),
+        r => r.unwrap_or_default(),
+    };
     match LockOwner::parse(&text) {
         Some(owner) if owner.alive() => Err(format!("PID {}", owner.pid)),
-        Some(_) => Ok(()),
+        Some(_) => Ok(Some(text)),
         None => {
             let age = fs::symlink_metadata(lock)
                 .and_then(|m| m.modified())
@@ -714,12 +771,37 @@ fn stale_lock(lock: &Path) -> Result<(), String> {
                 .and_then(|t| t.elapsed().ok())
                 .map_or(0, |d| d.as_secs());
             if age >= UNREADABLE_LOCK_GRACE_S {
-                Ok(())
+                Ok(Some(text))
             } else {
                 Err("process unknown: the lock file names no process yet".into())
             }
         }
     }
+}
+
+/// Removes the stale lock `lock`, judged stale by its text `judged`, without removing another
+/// run's fresh lock: the lock is renamed aside first (one run wins the rename) and removed only
+/// if what was renamed is still the judged text; otherwise it is put back (a run that replaced
+/// the stale lock meanwhile keeps its lock) and `false` returned.
+fn remove_stale_lock(lock: &Path, judged: &str) -> bool {
+    let name = lock
+        .file_name()
+        .map_or(".lock".into(), |n| n.to_string_lossy().into_owned());
+    let aside = lock.with_file_name(format!("{name}.stale-{}", std::process::id()));
+    remove_stale(&aside);
+    if fs::rename(lock, &aside).is_err() {
+        return true; // gone already: try to create it
+    }
+    if fs::read_to_string(&aside).is_ok_and(|now| now == judged) {
+        let _ = fs::remove_file(&aside);
+        return true;
+    }
+    if fs::hard_link(&aside, lock).is_ok() {
+        let _ = fs::remove_file(&aside);
+    } else {
+        let _ = fs::rename(&aside, lock);
+    }
+    false
 }
 
 /// Takes the lock file `lock` of `target`: created whole ([`create_lock_file`]) holding our
@@ -739,10 +821,14 @@ fn acquire_lock(
         match created {
             Ok(((), guard)) => return Ok(guard),
             Err(SimError::Io { source, .. }) if source.kind() == io::ErrorKind::AlreadyExists => {
-                match stale_lock(lock) {
-                    Ok(()) if attempt == 0 => {
-                        let _ = fs::remove_file(lock);
-                    }
+                let verdict = match stale_lock(lock) {
+                    Ok(None) => Ok(()),
+                    Ok(Some(judged)) if remove_stale_lock(lock, &judged) => Ok(()),
+                    Ok(Some(_)) => Err("taken by another run just now".to_string()),
+                    Err(holder) => Err(holder),
+                };
+                match verdict {
+                    Ok(()) if attempt == 0 => {}
                     Ok(()) => break,
                     Err(holder) => {
                         return Err(SimError::Inconsistent(format!(
@@ -1035,6 +1121,9 @@ mod tests {
             let parent = std::os::unix::process::parent_id();
             let start = process_start(parent).unwrap();
             take(&format!("{parent} {}\n", start + 1)).unwrap();
+            // Our own id with another start time: a killed earlier run (PID 1 in a container).
+            let me = LockOwner::me();
+            take(&format!("{} {}\n", me.pid, me.start + 1)).unwrap();
             let e = take(&format!("{parent} {start}\n"))
                 .unwrap_err()
                 .to_string();
@@ -1081,6 +1170,37 @@ mod tests {
         for bad in ["", "x", "12 y", "1 2 3", "-1 0"] {
             assert_eq!(LockOwner::parse(bad), None, "{bad:?}");
         }
+        // Taking over a stale lock removes only the lock that was judged stale: a lock that
+        // another run put there meanwhile stays.
+        fs::write(&lock, "another run's lock\n").unwrap();
+        assert!(!remove_stale_lock(&lock, "4000000000 1\n"));
+        assert_eq!(fs::read_to_string(&lock).unwrap(), "another run's lock\n");
+        assert!(remove_stale_lock(&lock, "another run's lock\n"));
+        assert!(!lock.exists());
+        assert!(remove_stale_lock(&lock, "x"), "a lock gone already");
+        assert_eq!(names(&d), Vec::<String>::new());
+        fs::remove_dir_all(&d).unwrap();
+    }
+
+    #[test]
+    fn a_probe_left_by_a_killed_run_does_not_block_replacing() {
+        let d = scratch("probe");
+        let rep = d.join("rep");
+        StagedDir::create(&rep, false, None)
+            .unwrap()
+            .install()
+            .unwrap();
+        fs::write(rep.join(format!("{PROBE_PREFIX}99999")), "").unwrap();
+        fs::create_dir(rep.join("sub")).unwrap();
+        let e = StagedDir::create(&rep, true, None).unwrap_err().to_string();
+        assert!(e.contains("`sub/`"), "a user's folder still blocks: {e}");
+        fs::remove_dir(rep.join("sub")).unwrap();
+        StagedDir::create(&rep, true, None)
+            .unwrap()
+            .install()
+            .unwrap();
+        assert_eq!(names(&rep), [REPORT_MARKER]);
+        assert_eq!(names(&d), ["rep"]);
         fs::remove_dir_all(&d).unwrap();
     }
 
