@@ -318,6 +318,12 @@ mod tests {
             );
             assert!(html.contains(&escape(name)), "{name}: {html}");
         }
+        // The private-use characters this page's reader uses do not turn into markup.
+        let private = "a\u{E03C}b\u{E000}";
+        assert_eq!(
+            inline(&crate::report::md_cell(private)),
+            "a\\u{e03c}b\\u{e000}"
+        );
         // The same inside a table cell.
         let row = format!("| {} | x |", crate::report::md_cell("a|b\\"));
         assert_eq!(cells(&row), ["a\\|b\\\\", "x"]);

@@ -79,22 +79,35 @@ pub fn escape_control(s: &str) -> String {
 /// let huge = format!("got {} km/h, seed 18446744073709551615", 1e308);
 /// assert_eq!(readable_numbers(&huge), "got 1e308 km/h, seed 18446744073709551615");
 /// assert_eq!(readable_numbers(&format!("x {}", 1e-30)), "x 1e-30");
+/// // Digits that are part of a name (a path, a file name) are left as they are.
+/// let path = "cannot read /runs/2026122204331212345678901/rep_12345678901234567890123456.json";
+/// assert_eq!(readable_numbers(path), path);
+/// let negative = format!("got {} N", -1e300);
+/// assert_eq!(readable_numbers(&negative), "got -1e300 N");
 /// ```
 pub fn readable_numbers(text: &str) -> String {
     let mut out = String::with_capacity(text.len());
     let chars: Vec<char> = text.chars().collect();
     let mut i = 0;
     while i < chars.len() {
-        let starts = chars[i].is_ascii_digit()
-            && (i == 0 || !(chars[i - 1].is_alphanumeric() || chars[i - 1] == '.'));
+        // A character that joins digits into a name (a path, a file name): a letter, a digit,
+        // a path separator or `_`; a `-` after one of them too (a sign stands alone).
+        let in_name = |c: char| c.is_alphanumeric() || matches!(c, '/' | '\\' | '_');
+        let joined = |k: usize| {
+            in_name(chars[k])
+                || chars[k] == '.'
+                || (chars[k] == '-' && k > 0 && in_name(chars[k - 1]))
+        };
+        let starts = chars[i].is_ascii_digit() && (i == 0 || !joined(i - 1));
         if starts {
             let mut j = i;
             while j < chars.len() && (chars[j].is_ascii_digit() || chars[j] == '.') {
                 j += 1;
             }
             let token: String = chars[i..j].iter().collect();
+            let standalone = chars.get(j).is_none_or(|&c| !in_name(c));
             match token.parse::<f64>() {
-                Ok(v) if token.len() > 24 => out.push_str(&fmt_value(v)),
+                Ok(v) if token.len() > 24 && standalone => out.push_str(&fmt_value(v)),
                 _ => out.push_str(&token),
             }
             i = j;

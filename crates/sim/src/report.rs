@@ -725,7 +725,8 @@ const MD_SPECIAL: &[char] = &['\\', '`', '*', '_', '[', ']', '<', '>', '&', '|',
 /// A user-given text (a name, a file name, a description) as Markdown text that renders as
 /// exactly that text: every markup character (`` \ ` * _ [ ] < > & | ~ ``) backslash-escaped
 /// (CommonMark lets any ASCII punctuation be escaped, so `<script>` stays text in every
-/// viewer, tables included), line breaks as spaces, other control characters as `\u{..}`.
+/// viewer, tables included), line breaks as spaces, other control characters (and U+E000 to
+/// U+E07F) as `\u{..}`.
 pub fn md_cell(text: &str) -> String {
     let mut out = String::with_capacity(text.len() + 8);
     for c in text.chars() {
@@ -735,7 +736,11 @@ pub fn md_cell(text: &str) -> String {
                 out.push('\\');
                 out.push(c);
             }
-            c if c.is_control() => out.extend(c.escape_debug()),
+            // Control characters, and the private-use characters report.html's Markdown
+            // reader holds escapes in, as `\u{..}`.
+            c if c.is_control() || ('\u{E000}'..='\u{E07F}').contains(&c) => {
+                out.extend(c.escape_unicode())
+            }
             c => out.push(c),
         }
     }
