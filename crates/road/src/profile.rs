@@ -145,12 +145,7 @@ impl TwoTrackProfile {
             line: usize::try_from(line).unwrap_or(usize::MAX),
             message,
         };
-        let mut reader = csv::ReaderBuilder::new()
-            .has_headers(false)
-            .flexible(true)
-            .comment(Some(b'#'))
-            .trim(csv::Trim::All)
-            .from_reader(text.as_bytes());
+        let mut reader = csv_reader(text);
         let mut record = csv::StringRecord::new();
         let mut lines = LineIndex::new(text);
         // The next record that is neither blank (whitespace only) nor an indented `#` comment,
@@ -309,6 +304,17 @@ fn lone_cr_as_lf(text: &str) -> Cow<'_, str> {
     }
     out.push_str(rest);
     Cow::Owned(out)
+}
+
+/// The CSV reader of a profile's text: no header row, rows of any width, `#` comments,
+/// fields trimmed.
+fn csv_reader(text: &str) -> csv::Reader<&[u8]> {
+    csv::ReaderBuilder::new()
+        .has_headers(false)
+        .flexible(true)
+        .comment(Some(b'#'))
+        .trim(csv::Trim::All)
+        .from_reader(text.as_bytes())
 }
 
 /// 1-based line numbers of csv records. A line ends at `\n`, `\r\n` or a lone `\r` (the record
@@ -505,12 +511,7 @@ mod tests {
             // Without the comment line: the csv crate ends comments at LF only (`from_csv`
             // reads lone CRs as LF for that).
             let text = profile_text(20_000, end).replacen("# made by a test", "", 1);
-            let mut reader = csv::ReaderBuilder::new()
-                .has_headers(false)
-                .flexible(true)
-                .comment(Some(b'#'))
-                .trim(csv::Trim::All)
-                .from_reader(text.as_bytes());
+            let mut reader = csv_reader(&text);
             let mut lines = LineIndex::new(&text);
             let mut record = csv::StringRecord::new();
             let mut last = 0;

@@ -614,25 +614,13 @@ fn check_removable(target: &Path, dir: &Path) -> SimResult<()> {
             e,
         )
     };
-    let probe = dir.join(format!("{PROBE_PREFIX}{}", std::process::id()));
-    let link = dir.join(format!("{PROBE_PREFIX}{}-link", std::process::id()));
-    // Registered, so that a second signal removes it; a probe of a killed run is skipped by
-    // `unexpected_entry` and removed with the report.
-    let ((), _guard) = create_temporary(None, &probe, || {
-        remove_stale(&probe);
-        OpenOptions::new()
-            .write(true)
-            .create_new(true)
-            .open(&probe)
-            .map(drop)
-            .map_err(|e| refuse(dir, e))
-    })?;
-    // Where a link between two files of ours fails, the file system has no hard links: the
-    // folder probe is then all that can be checked.
-    remove_stale(&link);
-    let links = fs::hard_link(&probe, &link).is_ok();
-    let _ = fs::remove_file(&link);
-    fs::remove_file(&probe).map_err(|e| refuse(&probe, e))?;
+    // The probe's two names are registered, so that a second signal removes them; a probe
+    // left by a killed run is skipped by `unexpected_entry`.
+    let (probe, link) = probe_names(dir);
+    let ((), _probe_guard) = create_temporary(None, &probe, || Ok(()))?;
+    let ((), _link_guard) = create_temporary(None, &link, || Ok(()))?;
+    // Where the folder has no hard links, its probe is all that can be checked.
+    let links = probe_folder(dir).map_err(|(what, e)| refuse(&what, e))?;
     for e in sorted_entries(dir)? {
         let path = e.path();
         let t = e
@@ -648,8 +636,40 @@ fn check_removable(target: &Path, dir: &Path) -> SimResult<()> {
     Ok(())
 }
 
-/// The name prefix of the probe files of [`check_removable`] and of the lock's link check.
+/// The name prefix of the probe files of [`probe_folder`].
 const PROBE_PREFIX: &str = ".ridesim-probe-";
+
+/// The probe file of `dir` and the name it is linked to ([`probe_folder`]).
+fn probe_names(dir: &Path) -> (PathBuf, PathBuf) {
+    let pid = std::process::id();
+    (
+        dir.join(format!("{PROBE_PREFIX}{pid}")),
+        dir.join(format!("{PROBE_PREFIX}{pid}-link")),
+    )
+}
+
+/// Creates and removes a probe file in `dir` ([`probe_names`]) and links it once: whether the
+/// folder has hard links (a link between two files of ours fails where it has none). It
+/// takes no registry lock (the lock file is made while the registry is held): a caller that
+/// may be interrupted registers the names itself.
+///
+/// # Errors
+/// The entry that could not be created or removed (the folder is read-only to us or
+/// immutable) and why.
+fn probe_folder(dir: &Path) -> Result<bool, (PathBuf, io::Error)> {
+    let (probe, link) = probe_names(dir);
+    remove_stale(&probe);
+    OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(&probe)
+        .map_err(|e| (dir.to_path_buf(), e))?;
+    remove_stale(&link);
+    let links = fs::hard_link(&probe, &link).is_ok();
+    let _ = fs::remove_file(&link);
+    fs::remove_file(&probe).map_err(|e| (probe.clone(), e))?;
+    Ok(links)
+}
 
 /// The owner recorded in a lock file: `PID START` (the process id and its start time, in clock
 /// ticks since boot as `/proc/PID/stat` gives it; `0` where there is no `/proc`).
@@ -738,31 +758,20 @@ fn create_lock_file(lock: &Path, owner: LockOwner) -> io::Result<()> {
     let linked = write_whole(&temp).and_then(|()| fs::hard_link(&temp, lock));
     let _ = fs::remove_file(&temp);
     match linked {
-        Err(e) if e.kind() != io::ErrorKind::AlreadyExists && links_unsupported(lock) => {
+        Err(e) if e.kind() != io::ErrorKind::AlreadyExists && without_links(lock) => {
             write_whole(lock)
         }
         r => r,
     }
 }
 
-/// Whether the folder of `path` has no hard links (a link between two fresh files of ours
-/// fails there).
-fn links_unsupported(path: &Path) -> bool {
+/// Whether the folder of `path` has no hard links ([`probe_folder`]).
+fn without_links(path: &Path) -> bool {
     let dir = path
         .parent()
         .filter(|p| !p.as_os_str().is_empty())
         .unwrap_or(Path::new("."));
-    let a = dir.join(format!("{PROBE_PREFIX}{}", std::process::id()));
-    let b = dir.join(format!("{PROBE_PREFIX}{}-link", std::process::id()));
-    remove_stale(&a);
-    remove_stale(&b);
-    if File::create(&a).is_err() {
-        return false;
-    }
-    let unsupported = fs::hard_link(&a, &b).is_err();
-    let _ = fs::remove_file(&b);
-    let _ = fs::remove_file(&a);
-    unsupported
+    matches!(probe_folder(dir), Ok(false))
 }
 
 /// Whether the lock file `lock` may be taken over, with the text it was judged by: its owner
